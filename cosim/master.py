@@ -1,0 +1,133 @@
+"""The master algorithm: fixed communication step, multi-rate slaves, Gauss-Seidel or Jacobi.
+
+It knows slaves only through the slave protocol (cosim.slaves.base). Everything a step needs is prepared
+in `_prepare`: per slave the readers and writers of its incoming connections, grouped by source slave,
+so a communication step is a loop over a short list of closures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from cosim.errors import CosimError
+from cosim.ordering import Connection, check_no_algebraic_loop, gauss_seidel_order
+import math
+
+from cosim.slaves.base import Reader, Slave, Writer
+
+
+class Observer:
+    """Watches a run (recorders, progress bars): called after initialization and each communication step."""
+
+    def start(self, master: Master, time: float) -> None:
+        """The slaves are initialized; outputs hold their values at `time`."""
+
+    def observe(self, step_index: int, time: float) -> None:
+        """Communication step `step_index` has ended at `time`."""
+
+    def finish(self, error: BaseException | None) -> None:
+        """The run ended, successfully when `error` is None; results must be left valid on disk."""
+
+
+@dataclass
+class _Stepper:
+    """A slave ready to step: its step size and the (read, write) pairs of its incoming connections."""
+
+    slave: Slave
+    step: float
+    multiple: int
+    transfers: list[tuple[Reader, Writer]] = field(default_factory=list)
+
+
+class Master:
+    """Steps `slaves` from start to stop with communication step `step`."""
+
+    ALGORITHMS = ("gauss-seidel", "jacobi")
+
+    def __init__(self, slaves: Mapping[str, Slave], connections: Sequence[Connection], step: float,
+                 algorithm: str = "gauss-seidel", step_multiples: Mapping[str, int] | None = None):
+        if algorithm not in self.ALGORITHMS:
+            raise CosimError(f"unknown master algorithm '{algorithm}' (use {' or '.join(self.ALGORITHMS)})")
+        if step <= 0:
+            raise CosimError(f"the communication step must be positive, not {step}")
+        self.slaves = dict(slaves)
+        self.connections = list(connections)
+        self.step = step
+        self.algorithm = algorithm
+        self.step_multiples = {name: int((step_multiples or {}).get(name, 1)) for name in self.slaves}
+        for name, multiple in self.step_multiples.items():
+            if multiple < 1:
+                raise CosimError(f"slave '{name}': step_multiple must be a positive integer, not {multiple}")
+        check_no_algebraic_loop(self.slaves, self.connections)
+        self.order = gauss_seidel_order(self.slaves, self.connections)
+
+    def _prepare(self) -> list[_Stepper]:
+        steppers = []
+        for name in self.order:
+            multiple = self.step_multiples[name]
+            stepper = _Stepper(self.slaves[name], self.step * multiple, multiple)
+            incoming: dict[str, list[Connection]] = {}
+            for c in self.connections:
+                if c.target == name:
+                    incoming.setdefault(c.source, []).append(c)
+            for source, group in incoming.items():
+                stepper.transfers.append((self.slaves[source].reader([c.output for c in group]),
+                                          self.slaves[name].writer([c.input for c in group])))
+            steppers.append(stepper)
+        return steppers
+
+    @staticmethod
+    def _schedule(steppers: list[_Stepper]) -> list[list[tuple]]:
+        """For each step index modulo the multiples' common period: (do_step, h, transfers) of the due slaves."""
+        period = math.lcm(*(s.multiple for s in steppers)) if steppers else 1
+        return [[(s.slave.do_step, s.step, tuple(s.transfers)) for s in steppers if k % s.multiple == 0]
+                for k in range(period)]
+
+    def run(self, start_time: float, stop_time: float, start_values: Mapping[str, Mapping[str, float]] | None = None,
+            observers: Sequence[Observer] = ()) -> float:
+        """Initialize, step until stop_time, terminate; returns the time reached."""
+        if stop_time <= start_time:
+            raise CosimError(f"the stop time ({stop_time}) must be after the start time ({start_time})")
+        start_values = start_values or {}
+        steps = round((stop_time - start_time) / self.step)
+        time = start_time
+        error: BaseException | None = None
+        try:
+            for name in self.order:
+                self.slaves[name].setup(start_time, stop_time, dict(start_values.get(name, {})))
+            steppers = self._prepare()
+            for stepper in steppers:  # initial values flow in stepping order
+                for read, write in stepper.transfers:
+                    write(read())
+                stepper.slave.start()
+            for observer in observers:
+                observer.start(self, start_time)
+            schedule = self._schedule(steppers)
+            period = len(schedule)
+            jacobi = self.algorithm == "jacobi"
+            for k in range(steps):
+                due = schedule[k % period]
+                if jacobi:
+                    for _, _, transfers in due:
+                        for read, write in transfers:
+                            write(read())
+                    for do_step, h, _ in due:
+                        do_step(time, h)
+                else:
+                    for do_step, h, transfers in due:
+                        for read, write in transfers:
+                            write(read())
+                        do_step(time, h)
+                time = start_time + (k + 1) * self.step
+                for observer in observers:
+                    observer.observe(k + 1, time)
+            return time
+        except BaseException as caught:
+            error = caught
+            raise
+        finally:
+            for slave in self.slaves.values():
+                slave.terminate()
+            for observer in observers:
+                observer.finish(error)

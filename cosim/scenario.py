@@ -1,0 +1,338 @@
+"""Connection files: a TOML file per scenario declares slaves, connections, the run and what to record.
+
+Everything is validated before anything runs; each message names the file, the key and the problem, and
+suggests the nearest valid name. See scenarios/open-loop.toml for the format:
+
+    [simulation]  start, stop, step (communication step, s), algorithm ("gauss-seidel" | "jacobi")
+    [slaves.NAME] fmu = "path.fmu" (relative to this file) or type = "registered-python-slave",
+                  interface, tolerance, step_multiple, [slaves.NAME.parameters], [slaves.NAME.start]
+    [[connections]] from = "slave.output", to = "slave.input"
+    [record]      variables = ["slave.variable" | "slave.*"], interval (s), file (CSV name)
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import inspect
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cosim
+from cosim.errors import CosimError, ScenarioError, did_you_mean
+from cosim.ordering import AlgebraicLoopError, Connection, check_no_algebraic_loop
+from cosim.slaves.base import Causality, Slave
+from cosim.slaves.fmu_slave import open_fmu
+from cosim.slaves.python_slave import create_python_slave, registered_types, slave_class
+
+TOP_KEYS = ("description", "simulation", "slaves", "connections", "record")
+SIMULATION_KEYS = ("start", "stop", "step", "algorithm", "seed")
+SLAVE_KEYS = ("fmu", "type", "interface", "tolerance", "step_multiple", "parameters", "start")
+CONNECTION_KEYS = ("from", "to")
+RECORD_KEYS = ("variables", "interval", "file")
+INTERFACES = ("CoSimulation", "ModelExchange")
+
+
+@dataclass
+class Scenario:
+    """A validated scenario, ready to run: slaves built (not yet instantiated) and connections checked."""
+
+    path: Path
+    text: str
+    name: str
+    description: str
+    start: float
+    stop: float
+    step: float
+    algorithm: str
+    slaves: dict[str, Slave]
+    start_values: dict[str, dict[str, float]]
+    step_multiples: dict[str, int]
+    connections: list[Connection]
+    record_columns: list[str]
+    record_interval_steps: int
+    record_file: str
+    seeds: dict[str, int] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    overrides: dict = field(default_factory=dict)
+
+
+def resolve_scenario_path(name: str | Path) -> Path:
+    """A path as given, or a bare name looked up as scenarios/NAME.toml here and in the project."""
+    path = Path(name)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    for root in (Path.cwd(), Path(cosim.__file__).resolve().parent.parent):
+        candidate = root / "scenarios" / f"{name}.toml"
+        if candidate.exists():
+            return candidate
+    known = sorted(p.stem for root in (Path.cwd(), Path(cosim.__file__).resolve().parent.parent)
+                   for p in (root / "scenarios").glob("*.toml"))
+    raise CosimError(f"no scenario '{name}' (looked for scenarios/{name}.toml){did_you_mean(str(name), known)}")
+
+
+def parse_value(text: str):
+    """A --set value as TOML would read it (number, boolean, string, array, inline table)."""
+    try:
+        return tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+class _Reader:
+    """Typed access to the parsed TOML with errors that name the file and the key."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def error(self, key: str, problem: str) -> ScenarioError:
+        return ScenarioError(self.path, key, problem)
+
+    def table(self, key: str, allowed: tuple[str, ...], value) -> dict:
+        if not isinstance(value, dict):
+            raise self.error(key, f"must be a table, not {type(value).__name__}")
+        for name in value:
+            if name not in allowed:
+                raise self.error(f"{key}.{name}" if key else name,
+                                 f"unknown key{did_you_mean(name, allowed)}; valid keys: {', '.join(allowed)}")
+        return value
+
+    def number(self, table: dict, key: str, name: str, default=None, integer: bool = False):
+        value = table.get(name, default)
+        if value is None:
+            raise self.error(f"{key}.{name}", "is required")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
+            raise self.error(f"{key}.{name}", f"must be {'an integer' if integer else 'a number'}, not {value!r}")
+        return value
+
+    def string(self, table: dict, key: str, name: str, default=None, choices: tuple[str, ...] = ()):
+        value = table.get(name, default)
+        if value is None:
+            raise self.error(f"{key}.{name}", "is required")
+        if not isinstance(value, str):
+            raise self.error(f"{key}.{name}", f"must be a string, not {value!r}")
+        if choices and value not in choices:
+            raise self.error(f"{key}.{name}", f"'{value}' is not one of {', '.join(choices)}"
+                                              f"{did_you_mean(value, choices)}")
+        return value
+
+
+def _variable_ref(reader: _Reader, key: str, text, slaves: dict[str, Slave]) -> tuple[str, str]:
+    """'slave.variable' split and checked: the slave and the variable must exist."""
+    if not isinstance(text, str) or "." not in text:
+        raise reader.error(key, f"must be 'slave.variable', not {text!r}")
+    slave_name, variable = text.split(".", 1)
+    if slave_name not in slaves:
+        raise reader.error(key, f"unknown slave '{slave_name}'{did_you_mean(slave_name, slaves)}")
+    slave = slaves[slave_name]
+    if variable not in slave.variables:
+        raise reader.error(key, f"slave '{slave_name}'{_origin(slave)} has no variable '{variable}'"
+                                f"{did_you_mean(variable, slave.variables)}")
+    return slave_name, variable
+
+
+def _origin(slave: Slave) -> str:
+    path = getattr(slave, "path", None)
+    return f" (FMU {path})" if path else ""
+
+
+def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus: list[str]) -> None:
+    for item in fmus:
+        name, sep, path = item.partition("=")
+        if not sep or not path:
+            raise CosimError(f"--fmu {item}: expected SLAVE=PATH")
+        if name not in slaves_table:
+            raise CosimError(f"--fmu {item}: unknown slave '{name}'{did_you_mean(name, slaves_table)}")
+        if "fmu" not in slaves_table[name]:
+            raise CosimError(f"--fmu {item}: slave '{name}' is a Python slave, not an FMU")
+        slaves_table[name]["fmu"] = str(Path(path).resolve())
+        slaves_table[name]["swapped"] = True
+    for item in sets:
+        target, sep, text = item.partition("=")
+        if not sep or "." not in target:
+            raise CosimError(f"--set {item}: expected SLAVE.NAME=VALUE")
+        name, variable = target.split(".", 1)
+        if name not in slaves_table:
+            raise CosimError(f"--set {item}: unknown slave '{name}'{did_you_mean(name, slaves_table)}")
+        spec = slaves_table[name]
+        value = parse_value(text)
+        if "type" in spec and isinstance(spec["type"], str):
+            cls = slave_class(spec["type"])
+            if variable in list(inspect.signature(cls.__init__).parameters)[2:]:
+                spec.setdefault("parameters", {})[variable] = value
+                continue
+        spec.setdefault("start", {})[variable] = value
+
+
+def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
+    key = f"slaves.{name}"
+    swapped = spec.pop("swapped", False)
+    spec = reader.table(key, SLAVE_KEYS, spec)
+    if "." in name:
+        raise reader.error(key, "a slave name must not contain '.'")
+    if ("fmu" in spec) == ("type" in spec):
+        raise reader.error(key, "needs exactly one of 'fmu' (an FMU file) or 'type' (a Python slave: "
+                                f"{', '.join(registered_types())})")
+    multiple = reader.number(spec, key, "step_multiple", 1, integer=True)
+    if multiple < 1:
+        raise reader.error(f"{key}.step_multiple", f"must be a positive integer, not {multiple}")
+    if "fmu" in spec:
+        fmu_path = Path(reader.string(spec, key, "fmu"))
+        if not fmu_path.is_absolute():
+            fmu_path = (reader.path.parent / fmu_path).resolve()
+        interface = spec.get("interface")
+        if interface is not None:
+            reader.string(spec, key, "interface", choices=INTERFACES)
+        tolerance = reader.number(spec, key, "tolerance", 1e-6)
+        if "parameters" in spec:
+            raise reader.error(f"{key}.parameters", "FMU parameters are given as start values: "
+                                                    f"[{key}.start]")
+        try:
+            slave = open_fmu(fmu_path, name, interface, tolerance)
+        except CosimError as error:
+            where = f"{key}.fmu" + (" (given with --fmu)" if swapped else "")
+            raise reader.error(where, str(error)) from None
+    else:
+        type_name = reader.string(spec, key, "type")
+        for extra in ("interface", "tolerance"):
+            if extra in spec:
+                raise reader.error(f"{key}.{extra}", "applies to FMU slaves only")
+        parameters = spec.get("parameters", {})
+        if not isinstance(parameters, dict):
+            raise reader.error(f"{key}.parameters", "must be a table")
+        try:
+            slave = create_python_slave(type_name, name, parameters)
+        except CosimError as error:
+            raise reader.error(key, str(error)) from None
+    return slave, multiple
+
+
+def _start_values(reader: _Reader, name: str, spec: dict, slave: Slave) -> dict[str, float]:
+    key = f"slaves.{name}.start"
+    table = spec.get("start", {})
+    if not isinstance(table, dict):
+        raise reader.error(key, "must be a table of variable = value")
+    values = {}
+    for variable, value in table.items():
+        if variable not in slave.variables:
+            raise reader.error(f"{key}.{variable}", f"slave '{name}'{_origin(slave)} has no variable "
+                                                    f"'{variable}'{did_you_mean(variable, slave.variables)}")
+        if slave.variables[variable].causality is Causality.OUTPUT:
+            raise reader.error(f"{key}.{variable}", "an output cannot be given a start value")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise reader.error(f"{key}.{variable}", f"must be a number, not {value!r}")
+        values[variable] = float(value)
+    return values
+
+
+def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connection]:
+    if not isinstance(data, list):
+        raise reader.error("connections", "must be an array of tables: [[connections]] from = ..., to = ...")
+    connections, driven = [], {}
+    for i, entry in enumerate(data):
+        key = f"connections[{i}]"
+        entry = reader.table(key, CONNECTION_KEYS, entry)
+        for required in CONNECTION_KEYS:
+            if required not in entry:
+                raise reader.error(f"{key}.{required}", "is required")
+        source, output = _variable_ref(reader, f"{key}.from", entry["from"], slaves)
+        target, input_ = _variable_ref(reader, f"{key}.to", entry["to"], slaves)
+        out_var, in_var = slaves[source].variables[output], slaves[target].variables[input_]
+        if out_var.causality is not Causality.OUTPUT:
+            raise reader.error(f"{key}.from", f"'{entry['from']}' is {out_var.causality.value}, not an output")
+        if in_var.causality is not Causality.INPUT:
+            raise reader.error(f"{key}.to", f"'{entry['to']}' is {in_var.causality.value}, not an input")
+        if out_var.type is not in_var.type:
+            raise reader.error(key, f"type mismatch: '{entry['from']}' is {out_var.type.value}, "
+                                    f"'{entry['to']}' is {in_var.type.value}")
+        if entry["to"] in driven:
+            raise reader.error(f"{key}.to", f"'{entry['to']}' is already driven by connections[{driven[entry['to']]}]")
+        driven[entry["to"]] = i
+        connections.append(Connection(source, output, target, input_))
+    return connections
+
+
+def _record(reader: _Reader, data: dict, slaves: dict[str, Slave], step: float, name: str):
+    data = reader.table("record", RECORD_KEYS, data)
+    patterns = data.get("variables", [f"{n}.*" for n in slaves])
+    if not isinstance(patterns, list) or not all(isinstance(p, str) for p in patterns):
+        raise reader.error("record.variables", "must be an array of 'slave.variable' strings")
+    columns = []
+    for i, pattern in enumerate(patterns):
+        key = f"record.variables[{i}]"
+        if pattern.endswith(".*") or "*" in pattern.split(".", 1)[-1]:
+            slave_name, _, variable_pattern = pattern.partition(".")
+            if slave_name not in slaves:
+                raise reader.error(key, f"unknown slave '{slave_name}'{did_you_mean(slave_name, slaves)}")
+            matches = [f"{slave_name}.{v.name}" for v in slaves[slave_name].variables.values()
+                       if v.causality is Causality.OUTPUT and fnmatch.fnmatchcase(v.name, variable_pattern)]
+            if not matches:
+                raise reader.error(key, f"'{pattern}' matches no output of '{slave_name}'")
+        else:
+            _variable_ref(reader, key, pattern, slaves)
+            matches = [pattern]
+        columns += [m for m in matches if m not in columns]
+    interval = reader.number(data, "record", "interval", step)
+    steps = round(interval / step)
+    if steps < 1 or abs(steps * step - interval) > 1e-9 * max(1.0, interval):
+        raise reader.error("record.interval", f"{interval} is not a multiple of the step {step}")
+    file = reader.string(data, "record", "file", f"{name}.csv")
+    return columns, steps, file
+
+
+def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[str] | None = None,
+                  fmus: list[str] | None = None) -> Scenario:
+    """Read and validate a connection file, with the CLI's overrides (--stop-time, --set, --fmu) applied."""
+    path = resolve_scenario_path(name)
+    reader = _Reader(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise CosimError(f"cannot read scenario {path}: {error.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise reader.error("", f"not valid TOML: {error}") from None
+    reader.table("", TOP_KEYS, data)
+    simulation = reader.table("simulation", SIMULATION_KEYS, data.get("simulation", {}))
+    start = float(reader.number(simulation, "simulation", "start", 0.0))
+    stop = float(stop_time if stop_time is not None else reader.number(simulation, "simulation", "stop"))
+    step = float(reader.number(simulation, "simulation", "step"))
+    if step <= 0:
+        raise reader.error("simulation.step", f"must be positive, not {step}")
+    if stop <= start:
+        raise reader.error("simulation.stop", f"the stop time {stop} must be after the start time {start}")
+    algorithm = reader.string(simulation, "simulation", "algorithm", "gauss-seidel",
+                              choices=("gauss-seidel", "jacobi"))
+    seeds = {}
+    if "seed" in simulation:
+        seeds["simulation"] = reader.number(simulation, "simulation", "seed", integer=True)
+
+    slaves_table = data.get("slaves")
+    if not isinstance(slaves_table, dict) or not slaves_table:
+        raise reader.error("slaves", "at least one slave is required: [slaves.NAME]")
+    _apply_overrides(reader, slaves_table, sets or [], fmus or [])
+    slaves, multiples, start_values = {}, {}, {}
+    for slave_name, spec in slaves_table.items():
+        if not isinstance(spec, dict):
+            raise reader.error(f"slaves.{slave_name}", "must be a table")
+        slaves[slave_name], multiples[slave_name] = _build_slave(reader, slave_name, spec)
+        start_values[slave_name] = _start_values(reader, slave_name, spec, slaves[slave_name])
+        for key, value in spec.get("parameters", {}).items():
+            if "seed" in key:
+                seeds[f"{slave_name}.{key}"] = value
+
+    connections = _connections(reader, data.get("connections", []), slaves)
+    try:
+        check_no_algebraic_loop(slaves, connections)
+    except AlgebraicLoopError as error:
+        raise reader.error("connections", str(error)) from None
+    driven = {(c.target, c.input) for c in connections}
+    warnings = [f"{path}: input '{n}.{v}' is not connected; it keeps its start value"
+                for n, slave in slaves.items() for v in slave.names(Causality.INPUT)
+                if (n, v) not in driven and v not in start_values[n]]
+    columns, interval_steps, file = _record(reader, data.get("record", {}), slaves, step, path.stem)
+    description = data.get("description", "")
+    return Scenario(path, text, path.stem, description if isinstance(description, str) else "", start, stop,
+                    step, algorithm, slaves, start_values, multiples, connections, columns, interval_steps, file,
+                    seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or [])})

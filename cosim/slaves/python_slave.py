@@ -1,0 +1,129 @@
+"""Base class and registry for slaves written in Python.
+
+A Python slave declares its variables in __init__ and implements `do_step(time, step)`; its values live in one
+float array, so readers and writers are index operations. Scenario files name Python slaves by the type
+name they are registered under (`@register("signal-source")`) and pass their parameters as keyword
+arguments to the constructor.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from cosim.errors import CosimError, did_you_mean
+from cosim.slaves.base import Causality, Reader, Slave, VariableInfo, VariableType, Writer
+
+_REGISTRY: dict[str, type[PythonSlave]] = {}
+
+
+def register(type_name: str) -> Callable[[type[PythonSlave]], type[PythonSlave]]:
+    """Class decorator: make a PythonSlave available to scenario files under `type_name`."""
+
+    def decorate(cls: type[PythonSlave]) -> type[PythonSlave]:
+        _REGISTRY[type_name] = cls
+        cls.type_name = type_name
+        return cls
+
+    return decorate
+
+
+def registered_types() -> list[str]:
+    _load_builtin_slaves()
+    return sorted(_REGISTRY)
+
+
+def slave_class(type_name: str) -> type[PythonSlave]:
+    _load_builtin_slaves()
+    try:
+        return _REGISTRY[type_name]
+    except KeyError:
+        raise CosimError(f"unknown Python slave type '{type_name}'{did_you_mean(type_name, _REGISTRY)}; "
+                         f"known: {', '.join(sorted(_REGISTRY))}") from None
+
+
+def create_python_slave(type_name: str, name: str, parameters: dict) -> PythonSlave:
+    """Instantiate a registered Python slave, with a clear error for unknown or missing parameters."""
+    cls = slave_class(type_name)
+    signature = inspect.signature(cls.__init__)
+    accepted = [p for p in list(signature.parameters)[2:]]
+    for key in parameters:
+        if key not in accepted:
+            raise CosimError(f"slave type '{type_name}' has no parameter '{key}'{did_you_mean(key, accepted)}")
+    try:
+        return cls(name, **parameters)
+    except TypeError as error:
+        raise CosimError(f"slave '{name}' ({type_name}): {error}") from None
+
+
+def _load_builtin_slaves() -> None:
+    """Import the modules whose slaves register themselves."""
+    import cosim.slaves.signal_source  # noqa: F401
+
+
+class PythonSlave(Slave):
+    """A slave whose equations are Python. Subclasses call `declare` in __init__ and implement `do_step`,
+    writing the outputs at `time + step` into `self.values`."""
+
+    type_name = ""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self._index: dict[str, int] = {}
+        self.values = np.zeros(0)
+
+    def declare(self, name: str, causality: Causality, start: float = 0.0, unit: str = "",
+                description: str = "", type: VariableType = VariableType.REAL,
+                depends_on: Sequence[str] | None = ()) -> int:
+        """Declare a variable; returns its index into `self.values`. Outputs default to no feedthrough."""
+        if name in self.variables:
+            raise CosimError(f"slave '{self.name}' declares '{name}' twice")
+        if causality is not Causality.OUTPUT:
+            depends_on = None
+        self.variables[name] = VariableInfo(name, causality, type, unit, start, description,
+                                            None if depends_on is None else tuple(depends_on))
+        self._index[name] = len(self.values)
+        self.values = np.append(self.values, float(start))
+        return self._index[name]
+
+    def index(self, names: Sequence[str]) -> np.ndarray:
+        for name in names:
+            self.variable(name)
+        return np.array([self._index[n] for n in names], dtype=np.intp)
+
+    def setup(self, start_time: float, stop_time: float, start_values: dict[str, float]) -> None:
+        self.start_time = start_time
+        for name, value in start_values.items():
+            self.values[self._index[self.variable(name).name]] = value
+
+    def start(self) -> None:
+        self.initialize(self.start_time)
+
+    def initialize(self, time: float) -> None:
+        """Compute the outputs at the start time (override when they depend on parameters or inputs)."""
+
+    def reader(self, names: Sequence[str]) -> Reader:
+        index = self.index(names)
+        values = self.values
+        return lambda: values[index]
+
+    def writer(self, names: Sequence[str]) -> Writer:
+        index = self.index(names)
+        values = self.values
+
+        def write(new: np.ndarray) -> None:
+            values[index] = new
+
+        return write
+
+    def save_state(self) -> object:
+        return copy.deepcopy(self.__dict__)
+
+    def restore_state(self, state: object) -> None:
+        values = self.values
+        self.__dict__.update(copy.deepcopy(state))
+        values[:] = self.values  # readers and writers hold the original array
+        self.values = values

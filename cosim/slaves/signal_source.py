@@ -1,0 +1,57 @@
+"""A signal generator slave: each output follows a constant, a step sequence or a piecewise-linear table."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.slaves.base import Causality
+from cosim.slaves.python_slave import PythonSlave, register
+
+
+class Signal:
+    """One signal of time. `steps` hold their value until the next point; `table` interpolates linearly."""
+
+    def __init__(self, name: str, spec: float | dict):
+        if isinstance(spec, (int, float)):
+            spec = {"steps": [[0.0, float(spec)]]}
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("steps", "table"):
+            raise CosimError(f"signal '{name}' must be a number, {{steps = [[t, v], ...]}} or "
+                             f"{{table = [[t, v], ...]}}, not {spec!r}")
+        self.kind, points = next(iter(spec.items()))
+        try:
+            points = np.asarray(points, dtype=float)
+        except ValueError:
+            raise CosimError(f"signal '{name}': {self.kind} must be a list of [time, value] pairs") from None
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) == 0:
+            raise CosimError(f"signal '{name}': {self.kind} must be a non-empty list of [time, value] pairs")
+        if np.any(np.diff(points[:, 0]) < 0):
+            raise CosimError(f"signal '{name}': the times of {self.kind} must not decrease")
+        self.times, self.points = points[:, 0], points[:, 1]
+
+    def __call__(self, time: float) -> float:
+        if self.kind == "table":
+            return float(np.interp(time, self.times, self.points))
+        # a step at t belongs to t itself (1e-9 s of slack absorbs the rounding of t = k h)
+        i = np.searchsorted(self.times, time + 1e-9, side="right") - 1
+        return float(self.points[max(i, 0)])
+
+
+@register("signal-source")
+class SignalSource(PythonSlave):
+    """Outputs named after the keys of `signals`, e.g. signals = {va = {steps = [[0, 0], [1, 12]]}}."""
+
+    def __init__(self, name: str, signals: dict):
+        super().__init__(name)
+        if not isinstance(signals, dict) or not signals:
+            raise CosimError(f"slave '{name}': 'signals' must be a table of output name -> signal")
+        self.signals = [Signal(key, spec) for key, spec in signals.items()]
+        for key, signal in zip(signals, self.signals):
+            self.declare(key, Causality.OUTPUT, start=signal(0.0), description=f"{signal.kind} signal")
+
+    def initialize(self, time: float) -> None:
+        self.values[:] = [signal(time) for signal in self.signals]
+
+    def do_step(self, time: float, step: float) -> None:
+        end = time + step
+        self.values[:] = [signal(end) for signal in self.signals]
