@@ -27,8 +27,13 @@ def _run(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     result = run(scenario, args.out, progress=not args.no_progress)
     rows, columns = result.frame.shape
+    written = [result.csv_path.with_suffix(".json").name]
+    if args.plot:
+        from cosim.plotting import plot_result
+
+        written.append(plot_result(result.frame, result.csv_path.with_suffix(".png"), scenario.name).name)
     print(f"{result.scenario.name}: wrote {result.csv_path} ({rows} rows, {columns} columns) and "
-          f"{result.csv_path.with_suffix('.json').name} in {time.perf_counter() - started:.1f} s")
+          f"{', '.join(written)} in {time.perf_counter() - started:.1f} s")
     return 0
 
 
@@ -107,6 +112,7 @@ def parser() -> argparse.ArgumentParser:
                      help="override a start value or parameter (repeatable), e.g. --set plant.Bl=0.8")
     run.add_argument("--fmu", action="append", default=[], metavar="SLAVE=PATH",
                      help="swap the FMU of a slave; its interface is checked against the connections first")
+    run.add_argument("--plot", action="store_true", help="also write a PNG plot of the recorded signals")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(handler=_run)
 

@@ -27,6 +27,10 @@ class SimulationError(CosimError):
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str:
-    """A ' (did you mean ...?)' suffix naming the closest candidate, or '' when none is close."""
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.5)
+    """A ' (did you mean ...?)' suffix naming the closest candidate, or '' when none is close.
+
+    Swapped letters (stpe for step) are the commonest typo, so a candidate with the same letters wins."""
+    candidates = list(candidates)
+    close = [c for c in candidates if sorted(c) == sorted(name)] or \
+        difflib.get_close_matches(name, candidates, n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""

@@ -84,6 +84,7 @@ class _Reader:
 
     def __init__(self, path: Path):
         self.path = path
+        self.swapped: set[str] = set()  # slaves whose FMU was given with --fmu
 
     def error(self, key: str, problem: str) -> ScenarioError:
         return ScenarioError(self.path, key, problem)
@@ -126,14 +127,15 @@ def _variable_ref(reader: _Reader, key: str, text, slaves: dict[str, Slave]) -> 
         raise reader.error(key, f"unknown slave '{slave_name}'{did_you_mean(slave_name, slaves)}")
     slave = slaves[slave_name]
     if variable not in slave.variables:
-        raise reader.error(key, f"slave '{slave_name}'{_origin(slave)} has no variable '{variable}'"
+        raise reader.error(key, f"slave '{slave_name}'{_origin(reader, slave)} has no variable '{variable}'"
                                 f"{did_you_mean(variable, slave.variables)}")
     return slave_name, variable
 
 
-def _origin(slave: Slave) -> str:
+def _origin(reader: _Reader, slave: Slave) -> str:
     path = getattr(slave, "path", None)
-    return f" (FMU {path})" if path else ""
+    swapped = ", given with --fmu" if slave.name in reader.swapped else ""
+    return f" (FMU {path}{swapped})" if path else ""
 
 
 def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus: list[str]) -> None:
@@ -146,7 +148,7 @@ def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus:
         if "fmu" not in slaves_table[name]:
             raise CosimError(f"--fmu {item}: slave '{name}' is a Python slave, not an FMU")
         slaves_table[name]["fmu"] = str(Path(path).resolve())
-        slaves_table[name]["swapped"] = True
+        reader.swapped.add(name)
     for item in sets:
         target, sep, text = item.partition("=")
         if not sep or "." not in target:
@@ -166,7 +168,6 @@ def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus:
 
 def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
     key = f"slaves.{name}"
-    swapped = spec.pop("swapped", False)
     spec = reader.table(key, SLAVE_KEYS, spec)
     if "." in name:
         raise reader.error(key, "a slave name must not contain '.'")
@@ -190,7 +191,7 @@ def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
         try:
             slave = open_fmu(fmu_path, name, interface, tolerance)
         except CosimError as error:
-            where = f"{key}.fmu" + (" (given with --fmu)" if swapped else "")
+            where = f"{key}.fmu" + (" (given with --fmu)" if name in reader.swapped else "")
             raise reader.error(where, str(error)) from None
     else:
         type_name = reader.string(spec, key, "type")
@@ -215,7 +216,7 @@ def _start_values(reader: _Reader, name: str, spec: dict, slave: Slave) -> dict[
     values = {}
     for variable, value in table.items():
         if variable not in slave.variables:
-            raise reader.error(f"{key}.{variable}", f"slave '{name}'{_origin(slave)} has no variable "
+            raise reader.error(f"{key}.{variable}", f"slave '{name}'{_origin(reader, slave)} has no variable "
                                                     f"'{variable}'{did_you_mean(variable, slave.variables)}")
         if slave.variables[variable].causality is Causality.OUTPUT:
             raise reader.error(f"{key}.{variable}", "an output cannot be given a start value")
@@ -312,17 +313,16 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
     if not isinstance(slaves_table, dict) or not slaves_table:
         raise reader.error("slaves", "at least one slave is required: [slaves.NAME]")
     _apply_overrides(reader, slaves_table, sets or [], fmus or [])
-    slaves, multiples, start_values = {}, {}, {}
+    slaves, multiples = {}, {}
     for slave_name, spec in slaves_table.items():
         if not isinstance(spec, dict):
             raise reader.error(f"slaves.{slave_name}", "must be a table")
         slaves[slave_name], multiples[slave_name] = _build_slave(reader, slave_name, spec)
-        start_values[slave_name] = _start_values(reader, slave_name, spec, slaves[slave_name])
         for key, value in spec.get("parameters", {}).items():
             if "seed" in key:
                 seeds[f"{slave_name}.{key}"] = value
-
     connections = _connections(reader, data.get("connections", []), slaves)
+    start_values = {n: _start_values(reader, n, slaves_table[n], slave) for n, slave in slaves.items()}
     try:
         check_no_algebraic_loop(slaves, connections)
     except AlgebraicLoopError as error:

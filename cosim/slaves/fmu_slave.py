@@ -392,6 +392,9 @@ class ModelExchangeFmu(FmuSlave):
                 from None
 
     def save_state(self) -> object:
+        """The FMU state and time. CVode restarts here, as it will after a restore, so that the run
+        continues the same whether or not it is rolled back."""
+        self._discontinuity = True
         return super().save_state(), self.time
 
     def restore_state(self, state: object) -> None:

@@ -1,0 +1,36 @@
+"""Shared fixtures: the committed plant FMU, and small CS FMUs built with pythonfmu / pythonfmu3."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PLANT_FMU = ROOT / "fmus" / "AnodePlant.fmu"
+FIXTURES = Path(__file__).resolve().parent / "fmus"
+
+
+@pytest.fixture(scope="session")
+def plant_fmu() -> Path:
+    return PLANT_FMU
+
+
+def _build(tool: str, script: Path, out: Path) -> Path:
+    subprocess.run([sys.executable, "-m", tool, "build", "-f", str(script), "-d", str(out)], check=True,
+                   capture_output=True)
+    return next(out.glob("*.fmu"))
+
+
+@pytest.fixture(scope="session")
+def fmi2_cs_fmu(tmp_path_factory) -> Path:
+    """FMI 2.0 CS: y = k u (feedthrough) and x = integral of u."""
+    return _build("pythonfmu", FIXTURES / "gain_fmi2.py", tmp_path_factory.mktemp("fmi2cs"))
+
+
+@pytest.fixture(scope="session")
+def fmi3_cs_fmu(tmp_path_factory) -> Path:
+    """FMI 3.0 CS: the same gain and integrator."""
+    return _build("pythonfmu3", FIXTURES / "gain_fmi3.py", tmp_path_factory.mktemp("fmi3cs"))

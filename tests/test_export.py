@@ -1,0 +1,112 @@
+"""The exporter: Modelica -> pymoca -> CasADi -> C -> fmpy.build -> validated FMI 3.0 ME FMU."""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from cosim.errors import ExportError
+from cosim.export.fmu_builder import build_fmu
+from cosim.export.modelica import load_model
+from conftest import PLANT_FMU, ROOT
+
+MODELICA = ROOT / "modelica" / "AnodeRegulator.mo"
+
+
+@pytest.fixture(scope="module")
+def rebuilt(tmp_path_factory):
+    return build_fmu(MODELICA, "AnodeRegulator.AnodePlant", tmp_path_factory.mktemp("fmu") / "AnodePlant.fmu")
+
+
+def test_rebuilt_fmu_is_a_valid_fmi3_model_exchange_fmu(rebuilt):
+    assert validate_fmu(str(rebuilt)) == []
+    names = zipfile.ZipFile(rebuilt).namelist()
+    assert "binaries/x86_64-linux/AnodePlant.so" in names
+    assert any(n.startswith("sources/") and n.endswith(".c") for n in names)
+    description = read_model_description(str(rebuilt))
+    assert description.fmiVersion == "3.0" and description.modelExchange is not None
+    assert description.numberOfContinuousStates == 6
+
+
+def test_committed_fmu_is_what_the_exporter_builds_from_modelica(rebuilt):
+    """Same interface and same results: fmus/AnodePlant.fmu is not stale."""
+    committed = zipfile.ZipFile(PLANT_FMU).read("modelDescription.xml")
+    assert zipfile.ZipFile(rebuilt).read("modelDescription.xml") == committed
+    signals = np.array([(0.0, 0.0, 220.0, 0.0), (0.3, 9.0, 220.0, 0.0), (1.0, -4.0, 200.0, 0.3),
+                        (2.0, -4.0, 200.0, 0.3)],
+                       dtype=[("time", float), ("va", float), ("v_grid", float), ("Td", float)])
+    runs = [simulate_fmu(str(f), stop_time=2.0, input=signals, output_interval=0.01, relative_tolerance=1e-8,
+                         start_values={"transformer.phi": 10.0}) for f in (PLANT_FMU, rebuilt)]
+    for name in runs[0].dtype.names:
+        assert np.allclose(runs[0][name], runs[1][name], rtol=1e-12, atol=1e-12), name
+    assert np.ptp(runs[0]["brush_angle"]) > 1.0
+
+
+def test_tunable_parameters_are_those_of_table1_with_healthy_values():
+    model = load_model(MODELICA, "AnodeRegulator.AnodePlant")
+    parameters = {p.name: p.start for p in model.parameters}
+    assert {k: parameters[k] for k in ("Ra", "La", "Km", "Ke", "Jm", "Bm", "ks", "Bs", "Jl", "Bl")} == \
+        dict(Ra=0.8, La=0.01, Km=1.0, Ke=1e-4, Jm=0.01, Bm=0.1, ks=1.0, Bs=0.2, Jl=0.02, Bl=0.4)
+    assert [v.name for v in model.inputs] == ["va", "v_grid", "Td"]
+    assert [v.name for v in model.outputs] == ["v_fb", "v_hv", "w_m", "w_l", "brush_angle"]
+
+
+def test_output_dependencies_are_structural():
+    model = load_model(MODELICA, "AnodeRegulator.AnodePlant")
+    outputs, _ = model.output_dependencies()
+    n_states = len(model.states)
+    v_grid = n_states + 1
+    by_name = dict(zip([v.name for v in model.outputs], outputs))
+    assert v_grid in by_name["v_hv"]  # the high voltage follows the grid instantly
+    assert all(d < n_states for d in by_name["v_fb"])  # the filtered feedback does not
+
+
+def _write(tmp_path, text: str):
+    path = tmp_path / "M.mo"
+    path.write_text(text)
+    return path
+
+
+def test_unsupported_construct_is_named_with_its_line(tmp_path):
+    path = _write(tmp_path, "model M\n  Real x(start = 1);\nequation\n  der(x) = -x;\n"
+                            "  when x < 0.5 then\n    reinit(x, 1);\n  end when;\nend M;\n")
+    with pytest.raises(ExportError, match=r"M.mo:5: unsupported Modelica construct: when-clause"):
+        load_model(path, "M")
+
+
+def test_keyword_inside_a_comment_or_string_is_not_a_construct(tmp_path):
+    path = _write(tmp_path, 'model M "when it rains"\n  // algorithm of old\n  Real x(start = 1);\n'
+                            "equation\n  der(x) = -x;\nend M;\n")
+    assert [s.name for s in load_model(path, "M").states] == ["x"]
+
+
+def test_syntax_error_gives_the_line(tmp_path):
+    path = _write(tmp_path, "model M\n  Real x;\nequation\n  der(x) = -x +;\nend M;\n")
+    with pytest.raises(ExportError, match="syntax error.*line 4"):
+        load_model(path, "M")
+
+
+def test_self_referencing_modifier_is_reported(tmp_path):
+    path = _write(tmp_path, "model R\n  parameter Real k = 1;\n  input Real u;\n  output Real y;\nequation\n"
+                            "  y = k * u;\nend R;\n"
+                            "model M\n  parameter Real k = 2;\n  input Real u;\n  output Real y;\n  R r(k = k);\n"
+                            "equation\n  r.u = u;\n  y = r.y;\nend M;\n")
+    with pytest.raises(ExportError, match=r"modifier r\(k = k\) binds 'r.k' to itself"):
+        load_model(path, "M")
+
+
+def test_modifier_that_empties_an_equation_is_reported(tmp_path):
+    """pymoca turns armature(va = va) on a variable into the equation 0: the system is singular."""
+    path = _write(tmp_path, "model A\n  input Real va;\n  Real i(start = 0);\nequation\n  der(i) = va - i;\nend A;\n"
+                            "model M\n  input Real va;\n  A armature(va = va);\nend M;\n")
+    with pytest.raises(ExportError, match="structurally singular"):
+        load_model(path, "M")
+
+
+def test_missing_model_file_is_a_clear_error(tmp_path):
+    with pytest.raises(ExportError, match="cannot read Modelica file"):
+        load_model(tmp_path / "none.mo", "M")
