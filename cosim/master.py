@@ -129,5 +129,11 @@ class Master:
         finally:
             for slave in self.slaves.values():
                 slave.terminate()
-            for observer in observers:
-                observer.finish(error)
+            failures = []
+            for observer in observers:  # every observer gets to write its results
+                try:
+                    observer.finish(error)
+                except Exception as failure:
+                    failures.append(failure)
+            if failures and error is None:
+                raise failures[0]

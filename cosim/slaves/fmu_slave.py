@@ -347,13 +347,14 @@ class ModelExchangeFmu(FmuSlave):
     def writer(self, names: Sequence[str]) -> Writer:
         """Inputs and tunable parameters: a change is a discontinuity (an event for parameters)."""
         write = super().writer(names)
-        last = np.full(len(names), np.nan)
+        last: list[float] = []
         tunable = any(self.variable(n).causality is not Causality.INPUT for n in names)
 
         def write_if_changed(values: np.ndarray) -> None:
-            if np.array_equal(values, last):
+            new = values.tolist()  # comparing short lists is faster than numpy's array_equal
+            if new == last:
                 return
-            last[:] = values
+            last[:] = new
             if tunable and self.started:
                 self._call("enterEventMode")
                 write(values)

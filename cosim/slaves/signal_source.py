@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from bisect import bisect_right
+
 import numpy as np
 
 from cosim.errors import CosimError
@@ -27,14 +29,19 @@ class Signal:
             raise CosimError(f"signal '{name}': {self.kind} must be a non-empty list of [time, value] pairs")
         if np.any(np.diff(points[:, 0]) < 0):
             raise CosimError(f"signal '{name}': the times of {self.kind} must not decrease")
-        self.times, self.points = points[:, 0], points[:, 1]
+        # Python lists and bisect: a scalar look-up per step, where numpy's call overhead would dominate
+        self.times, self.points = points[:, 0].tolist(), points[:, 1].tolist()
 
     def __call__(self, time: float) -> float:
+        times, points = self.times, self.points
         if self.kind == "table":
-            return float(np.interp(time, self.times, self.points))
+            i = bisect_right(times, time)
+            if i == 0 or i == len(times):
+                return points[0] if i == 0 else points[-1]
+            t0, t1 = times[i - 1], times[i]
+            return points[i - 1] + (points[i] - points[i - 1]) * (time - t0) / (t1 - t0)
         # a step at t belongs to t itself (1e-9 s of slack absorbs the rounding of t = k h)
-        i = np.searchsorted(self.times, time + 1e-9, side="right") - 1
-        return float(self.points[max(i, 0)])
+        return points[max(bisect_right(times, time + 1e-9) - 1, 0)]
 
 
 @register("signal-source")
