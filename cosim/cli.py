@@ -90,8 +90,9 @@ def _build_fmu(args: argparse.Namespace) -> int:
 
     output = args.output or Path("fmus") / f"{args.model.rpartition('.')[2]}.fmu"
     started = time.perf_counter()
-    path = build_fmu(args.modelica_file, args.model, output)
-    print(f"wrote {path} (FMI 3.0 Model Exchange, validated) in {time.perf_counter() - started:.1f} s")
+    path = build_fmu(args.modelica_file, args.model, output, args.fmi_version)
+    print(f"wrote {path} (FMI {args.fmi_version}.0 Model Exchange, validated) in "
+          f"{time.perf_counter() - started:.1f} s")
     return 0
 
 
@@ -133,13 +134,14 @@ def parser() -> argparse.ArgumentParser:
     compare.add_argument("--atol", type=float, default=1e-6, help="absolute tolerance (default 1e-6)")
     compare.set_defaults(handler=_compare)
 
-    build = commands.add_parser("build-fmu", help="export a Modelica model as an FMI 3.0 ME FMU",
+    build = commands.add_parser("build-fmu", help="export a Modelica model as a Model Exchange FMU",
                                 description="Parse and flatten MODEL from MODELICA_FILE with pymoca, solve its "
                                             "algebraic equations with CasADi, generate C code and compile it "
                                             "with fmpy.build (cmake + gcc) into a validated FMU.")
     build.add_argument("modelica_file", metavar="MODELICA_FILE")
     build.add_argument("model", metavar="MODEL", help="the model's full name, e.g. AnodeRegulator.AnodePlant")
     build.add_argument("-o", "--output", type=Path, metavar="FMU", help="default: fmus/MODEL.fmu")
+    build.add_argument("--fmi-version", type=int, choices=(2, 3), default=3, help="FMI 3.0 (default) or 2.0")
     build.set_defaults(handler=_build_fmu)
     return main
 

@@ -25,6 +25,15 @@ def _build(tool: str, script: Path, out: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmi2_me_plant(tmp_path_factory) -> Path:
+    """The plant exported as FMI 2.0 Model Exchange, to exercise the FMI 2.0 ME path."""
+    from cosim.export.fmu_builder import build_fmu
+
+    return build_fmu(ROOT / "modelica" / "AnodeRegulator.mo", "AnodeRegulator.AnodePlant",
+                     tmp_path_factory.mktemp("fmi2me") / "AnodePlant2.fmu", fmi_version=2)
+
+
+@pytest.fixture(scope="session")
 def fmi2_cs_fmu(tmp_path_factory) -> Path:
     """FMI 2.0 CS: y = k u (feedthrough) and x = integral of u."""
     return _build("pythonfmu", FIXTURES / "gain_fmi2.py", tmp_path_factory.mktemp("fmi2cs"))

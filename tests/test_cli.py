@@ -54,10 +54,9 @@ def test_set_changes_the_result_and_stop_time_shortens_it(tmp_path):
     assert outside.returncode == 1 and "OUTSIDE" in outside.stdout and "worst signal: plant." in outside.stdout
 
 
-def test_fmu_swap_works_when_the_interface_fits_and_fails_clearly_when_not(tmp_path, fmi2_cs_fmu):
-    copy = tmp_path / "Plant2.fmu"
-    copy.write_bytes(PLANT_FMU.read_bytes())
-    fits = cosim("run", "open-loop", "--out", tmp_path, "--fmu", f"plant={copy}", "--no-progress")
+def test_fmu_swap_works_when_the_interface_fits_and_fails_clearly_when_not(tmp_path, fmi2_cs_fmu, fmi2_me_plant):
+    """The FMI 2.0 export of the plant fits the scenario and gives the reference results."""
+    fits = cosim("run", "open-loop", "--out", tmp_path, "--fmu", f"plant={fmi2_me_plant}", "--no-progress")
     assert fits.returncode == 0, fits.stderr
     assert compare_files(tmp_path / "open-loop.csv", REFERENCE / "open-loop.csv", 1e-9, 1e-12).passed
     misfit = cosim("run", "open-loop", "--out", tmp_path, "--fmu", f"plant={fmi2_cs_fmu}")

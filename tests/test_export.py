@@ -46,6 +46,21 @@ def test_committed_fmu_is_what_the_exporter_builds_from_modelica(rebuilt):
     assert np.ptp(runs[0]["brush_angle"]) > 1.0
 
 
+def test_fmi2_export_is_valid_and_gives_the_fmi3_results(fmi2_me_plant):
+    assert validate_fmu(str(fmi2_me_plant)) == []
+    description = read_model_description(str(fmi2_me_plant))
+    assert description.fmiVersion == "2.0" and description.modelExchange is not None
+    assert [u.variable.name for u in description.outputs] == ["v_fb", "v_hv", "w_m", "w_l", "brush_angle"]
+    v_hv = next(u for u in description.outputs if u.variable.name == "v_hv")
+    assert "v_grid" in [v.name for v in v_hv.dependencies]
+    signals = np.array([(0.0, 5.0, 220.0, 0.0), (1.0, 5.0, 210.0, 0.2)],
+                       dtype=[("time", float), ("va", float), ("v_grid", float), ("Td", float)])
+    runs = [simulate_fmu(str(f), stop_time=1.0, input=signals, output_interval=0.01, relative_tolerance=1e-8)
+            for f in (PLANT_FMU, fmi2_me_plant)]
+    for name in runs[0].dtype.names:
+        assert np.allclose(runs[0][name], runs[1][name], rtol=1e-12, atol=1e-12), name
+
+
 def test_tunable_parameters_are_those_of_table1_with_healthy_values():
     model = load_model(MODELICA, "AnodeRegulator.AnodePlant")
     parameters = {p.name: p.start for p in model.parameters}

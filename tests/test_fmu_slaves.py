@@ -56,8 +56,9 @@ def test_plant_opens_as_model_exchange_with_its_dependencies(plant_fmu):
         open_fmu(plant_fmu, "plant", interface="CoSimulation")
 
 
-def test_model_exchange_state_can_be_saved_and_restored(plant_fmu):
-    plant = open_fmu(plant_fmu, "plant", tolerance=1e-9)
+@pytest.mark.parametrize("fixture", ["plant_fmu", "fmi2_me_plant"])
+def test_model_exchange_state_can_be_saved_and_restored(fixture, request):
+    plant = open_fmu(request.getfixturevalue(fixture), "plant", tolerance=1e-9)
     plant.setup(0.0, 2.0, {"v_grid": 220.0})
     plant.start()
     plant.set(["va"], [10.0])
@@ -71,9 +72,10 @@ def test_model_exchange_state_can_be_saved_and_restored(plant_fmu):
     assert first == second and first[-1] > first[0]
 
 
-def test_tunable_parameter_change_during_a_run_takes_effect(plant_fmu):
+@pytest.mark.parametrize("fixture", ["plant_fmu", "fmi2_me_plant"])
+def test_tunable_parameter_change_during_a_run_takes_effect(fixture, request):
     """A step change of Bl mid-run (what fault injection will do): the load slows down."""
-    plant = open_fmu(plant_fmu, "plant", tolerance=1e-9)
+    plant = open_fmu(request.getfixturevalue(fixture), "plant", tolerance=1e-9)
     plant.setup(0.0, 4.0, {"v_grid": 220.0, "va": 8.0})
     plant.start()
     speeds = []
@@ -88,8 +90,9 @@ def test_tunable_parameter_change_during_a_run_takes_effect(plant_fmu):
     assert speeds[-1] == pytest.approx(8.0 / (0.8 * 1.3), rel=1e-3)
 
 
-def test_fmu_error_becomes_a_simulation_error_with_the_fmu_message(plant_fmu):
-    plant = open_fmu(plant_fmu, "plant")
+@pytest.mark.parametrize("fixture", ["plant_fmu", "fmi2_me_plant"])
+def test_fmu_error_becomes_a_simulation_error_with_the_fmu_message(fixture, request):
+    plant = open_fmu(request.getfixturevalue(fixture), "plant")
     plant.setup(0.0, 1.0, {"v_grid": 220.0})
     plant.start()
     plant.set(["va"], [float("nan")])

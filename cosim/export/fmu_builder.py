@@ -1,19 +1,24 @@
-"""ExplicitModel -> FMI 3.0 Model Exchange FMU: modelDescription, C sources, binary, zip.
+"""ExplicitModel -> FMI 3.0 (or 2.0) Model Exchange FMU: modelDescription, C sources, binary, zip.
 
 We write the FMI wrapper ourselves around a CasADi-generated C function instead of using CasADi 3.8's
 experimental `DaeBuilder.export_fmu`: its modelDescription fails fmpy's validation (illegal names such as
 `__assign__der(x)__`, states missing from InitialUnknown) and its fmi3GetEventIndicators returns fatal for
-models without event indicators. The wrapper is one template (templates/fmi3_model_exchange.c).
+models without event indicators. The model core (templates/model_core.h) is shared by the FMI 3.0 and
+FMI 2.0 wrappers (templates/fmi3_model_exchange.c, templates/fmi2_model_exchange.c).
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -54,71 +59,136 @@ def _fingerprint(model: ExplicitModel) -> str:
     return "{" + str(uuid.UUID(hashlib.sha256(text.encode()).hexdigest()[:32])) + "}"
 
 
-def _float64(parent: ET.Element, variable: Variable, vr: int, **attributes: str) -> ET.Element:
-    element = ET.SubElement(parent, "Float64", name=variable.name, valueReference=str(vr))
-    for key, value in attributes.items():
-        element.set(key, value)
-    if variable.description:
-        element.set("description", variable.description)
-    if variable.unit:
-        element.set("unit", variable.unit)
-    return element
+@dataclass
+class _Row:
+    """One FMU variable, independent of the FMI version that writes it."""
+
+    variable: Variable
+    vr: int
+    causality: str
+    variability: str
+    initial: str | None = None
+    derivative_of: int | None = None  # value reference of the state
 
 
-def model_description(model: ExplicitModel) -> str:
-    """The FMI 3.0 modelDescription.xml of the model."""
+def _rows(model: ExplicitModel) -> list[_Row]:
     vrs = ValueReferences(model)
-    identifier = _identifier(model)
-    root = ET.Element("fmiModelDescription", fmiVersion="3.0", modelName=model.name,
+    rows = []
+    for i, state in enumerate(model.states):
+        rows.append(_Row(state, vrs.states + i, "local", "continuous", "exact"))
+    for i, state in enumerate(model.states):
+        derivative = Variable(f"der({state.name})", f"Derivative of {state.name}")
+        rows.append(_Row(derivative, vrs.derivatives + i, "local", "continuous", "calculated", vrs.states + i))
+    rows += [_Row(v, vrs.inputs + i, "input", "continuous") for i, v in enumerate(model.inputs)]
+    rows += [_Row(v, vrs.outputs + i, "output", "continuous", "calculated") for i, v in enumerate(model.outputs)]
+    rows += [_Row(v, vrs.parameters + i, "parameter", "tunable") for i, v in enumerate(model.parameters)]
+    return rows
+
+
+def _dependencies(model: ExplicitModel) -> list[tuple[str, int, list[int]]]:
+    """(kind, value reference, value references of states and inputs it depends on) for each unknown."""
+    vrs = ValueReferences(model)
+    known = [vrs.states + i for i in range(len(model.states))] + [vrs.inputs + i for i in range(len(model.inputs))]
+    outputs, derivatives = model.output_dependencies()
+    return ([("output", vrs.outputs + i, [known[d] for d in deps]) for i, deps in enumerate(outputs)] +
+            [("derivative", vrs.derivatives + i, [known[d] for d in deps]) for i, deps in enumerate(derivatives)])
+
+
+def _header(model: ExplicitModel, fmi_version: str, token_attribute: str) -> ET.Element:
+    root = ET.Element("fmiModelDescription", fmiVersion=fmi_version, modelName=model.name,
                       description=model.description, generationTool=f"cosim {cosim.__version__}",
-                      instantiationToken=_fingerprint(model), variableNamingConvention="structured")
-    ET.SubElement(root, "ModelExchange", modelIdentifier=identifier, canGetAndSetFMUState="true",
-                  canSerializeFMUState="true")
+                      variableNamingConvention="structured")
+    root.set(token_attribute, _fingerprint(model))
+    return root
+
+
+def _units(parent: ET.Element, model: ExplicitModel) -> None:
     units = sorted({v.unit for v in model.states + model.inputs + model.outputs + model.parameters if v.unit})
     if units:
-        definitions = ET.SubElement(root, "UnitDefinitions")
+        definitions = ET.SubElement(parent, "UnitDefinitions")
         for unit in units:
             ET.SubElement(definitions, "Unit", name=unit)
-    ET.SubElement(root, "DefaultExperiment", startTime="0", stopTime="10", stepSize="0.005")
-    variables = ET.SubElement(root, "ModelVariables")
-    _float64(variables, Variable("time", "Simulation time", "s"), vrs.time,
-             causality="independent", variability="continuous")
-    for i, state in enumerate(model.states):
-        _float64(variables, state, vrs.states + i, causality="local", variability="continuous",
-                 initial="exact", start=repr(state.start))
-    for i, state in enumerate(model.states):
-        derivative = Variable(f"der({state.name})", f"Derivative of {state.name}",
-                              f"{state.unit}/s" if state.unit else "")
-        if derivative.unit and derivative.unit not in units:
-            derivative.unit = ""
-        _float64(variables, derivative, vrs.derivatives + i, causality="local", variability="continuous",
-                 initial="calculated", derivative=str(vrs.states + i))
-    for i, variable in enumerate(model.inputs):
-        _float64(variables, variable, vrs.inputs + i, causality="input", variability="continuous",
-                 start=repr(variable.start))
-    for i, variable in enumerate(model.outputs):
-        _float64(variables, variable, vrs.outputs + i, causality="output", variability="continuous",
-                 initial="calculated")
-    for i, variable in enumerate(model.parameters):
-        _float64(variables, variable, vrs.parameters + i, causality="parameter", variability="tunable",
-                 start=repr(variable.start))
+    ET.SubElement(parent, "DefaultExperiment", startTime="0", stopTime="10", stepSize="0.005")
 
-    output_deps, derivative_deps = model.output_dependencies()
-    known_vrs = [vrs.states + i for i in range(len(model.states))] + \
-                [vrs.inputs + i for i in range(len(model.inputs))]
-    structure = ET.SubElement(root, "ModelStructure")
-    for kind, first, dependencies in (("Output", vrs.outputs, output_deps),
-                                      ("ContinuousStateDerivative", vrs.derivatives, derivative_deps)):
-        for i, deps in enumerate(dependencies):
-            ET.SubElement(structure, kind, valueReference=str(first + i),
-                          dependencies=" ".join(str(known_vrs[d]) for d in deps),
-                          dependenciesKind=" ".join("dependent" for _ in deps))
-    for i in range(len(model.outputs)):
-        ET.SubElement(structure, "InitialUnknown", valueReference=str(vrs.outputs + i))
-    for i in range(len(model.states)):
-        ET.SubElement(structure, "InitialUnknown", valueReference=str(vrs.derivatives + i))
+
+def _attributes(row: _Row) -> dict[str, str]:
+    attributes = {"name": row.variable.name, "valueReference": str(row.vr), "causality": row.causality,
+                  "variability": row.variability}
+    if row.initial:
+        attributes["initial"] = row.initial
+    if row.variable.description:
+        attributes["description"] = row.variable.description
+    return attributes
+
+
+def _xml(root: ET.Element) -> str:
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def model_description_3(model: ExplicitModel, sources: list[str]) -> str:
+    """The FMI 3.0 modelDescription.xml (the sources are listed in buildDescription.xml instead)."""
+    root = _header(model, "3.0", "instantiationToken")
+    ET.SubElement(root, "ModelExchange", modelIdentifier=_identifier(model), canGetAndSetFMUState="true",
+                  canSerializeFMUState="true")
+    _units(root, model)
+    variables = ET.SubElement(root, "ModelVariables")
+    ET.SubElement(variables, "Float64", name="time", valueReference="0", causality="independent",
+                  variability="continuous", description="Simulation time")
+    for row in _rows(model):
+        element = ET.SubElement(variables, "Float64", _attributes(row))
+        if row.variable.unit:
+            element.set("unit", row.variable.unit)
+        if row.derivative_of is not None:
+            element.set("derivative", str(row.derivative_of))
+        elif row.initial != "calculated" and row.causality != "output":
+            element.set("start", repr(row.variable.start))
+    structure = ET.SubElement(root, "ModelStructure")
+    tags = {"output": "Output", "derivative": "ContinuousStateDerivative"}
+    unknowns = _dependencies(model)
+    for kind, vr, deps in unknowns:
+        ET.SubElement(structure, tags[kind], valueReference=str(vr), dependencies=" ".join(map(str, deps)),
+                      dependenciesKind=" ".join("dependent" for _ in deps))
+    for _, vr, _ in unknowns:
+        ET.SubElement(structure, "InitialUnknown", valueReference=str(vr))
+    return _xml(root)
+
+
+def model_description_2(model: ExplicitModel, sources: list[str]) -> str:
+    """The FMI 2.0 modelDescription.xml: ScalarVariables, dependencies by 1-based index."""
+    root = _header(model, "2.0", "guid")
+    root.set("numberOfEventIndicators", "0")
+    exchange = ET.SubElement(root, "ModelExchange", modelIdentifier=_identifier(model),
+                             canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+                             completedIntegratorStepNotNeeded="true")
+    files = ET.SubElement(exchange, "SourceFiles")
+    for source in sources:
+        ET.SubElement(files, "File", name=source)
+    _units(root, model)
+    variables = ET.SubElement(root, "ModelVariables")
+    rows = _rows(model)
+    index = {row.vr: i + 1 for i, row in enumerate(rows)}
+    for row in rows:
+        scalar = ET.SubElement(variables, "ScalarVariable", _attributes(row))
+        real = ET.SubElement(scalar, "Real")
+        if row.variable.unit:
+            real.set("unit", row.variable.unit)
+        if row.derivative_of is not None:
+            real.set("derivative", str(index[row.derivative_of]))
+        elif row.initial != "calculated" and row.causality != "output":
+            real.set("start", repr(row.variable.start))
+    structure = ET.SubElement(root, "ModelStructure")
+    groups = {kind: ET.SubElement(structure, tag) for kind, tag in (("output", "Outputs"),
+                                                                   ("derivative", "Derivatives"))}
+    unknowns = _dependencies(model)
+    for kind, vr, deps in unknowns:
+        ET.SubElement(groups[kind], "Unknown", index=str(index[vr]),
+                      dependencies=" ".join(str(index[d]) for d in deps),
+                      dependenciesKind=" ".join("dependent" for _ in deps))
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    for vr in sorted((vr for _, vr, _ in unknowns), key=index.get):
+        ET.SubElement(initial, "Unknown", index=str(index[vr]))
+    return _xml(root)
 
 
 def _build_description(identifier: str, sources: list[str]) -> str:
@@ -127,12 +197,11 @@ def _build_description(identifier: str, sources: list[str]) -> str:
     file_set = ET.SubElement(configuration, "SourceFileSet", language="C99")
     for source in sources:
         ET.SubElement(file_set, "SourceFile", name=source)
-    ET.indent(root)
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    return _xml(root)
 
 
-def write_sources(model: ExplicitModel, sources: Path) -> list[str]:
-    """Write the CasADi-generated equations and the FMI wrapper into `sources`; return the file names."""
+def write_sources(model: ExplicitModel, sources: Path, fmi_version: int) -> list[str]:
+    """Write the CasADi-generated equations, the model core and the FMI wrapper; return the C files."""
     identifier = _identifier(model)
     function_name = f"{identifier}_equations"
     function = ca.Function(function_name, model.function.sx_in(), model.function.call(model.function.sx_in()),
@@ -147,39 +216,67 @@ def write_sources(model: ExplicitModel, sources: Path) -> list[str]:
         for i, variable in enumerate(variables):
             starts[first + i] = variable.start
     environment = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), keep_trailing_newline=True)
-    wrapper = environment.get_template("fmi3_model_exchange.c").render(
-        version=cosim.__version__, model_name=model.name, function=function_name, token=_fingerprint(model),
-        n_states=len(model.states), n_variables=vrs.count, vr_states=vrs.states, vr_derivatives=vrs.derivatives,
-        vr_inputs=vrs.inputs, vr_outputs=vrs.outputs, vr_parameters=vrs.parameters,
-        start_values=", ".join(repr(float(v)) for v in starts))
-    wrapper_name = f"{identifier}_fmi3.c"
-    (sources / wrapper_name).write_text(wrapper)
-    return [wrapper_name, f"{function_name}.c"]
+    context = dict(version=cosim.__version__, model_name=model.name, function=function_name,
+                   token=_fingerprint(model), n_states=len(model.states), n_variables=vrs.count,
+                   vr_states=vrs.states, vr_derivatives=vrs.derivatives, vr_inputs=vrs.inputs,
+                   vr_outputs=vrs.outputs, vr_parameters=vrs.parameters,
+                   start_values=", ".join(repr(float(v)) for v in starts))
+    (sources / "model_core.h").write_text(environment.get_template("model_core.h").render(context))
+    wrapper = f"{identifier}_fmi{fmi_version}.c"
+    (sources / wrapper).write_text(environment.get_template(f"fmi{fmi_version}_model_exchange.c").render(context))
+    return [wrapper, f"{function_name}.c"]
 
 
-def export_fmu(model: ExplicitModel, output: str | Path) -> Path:
-    """Write, compile (fmpy.build: cmake + gcc) and validate the FMU of `model` at `output`."""
+@contextmanager
+def _output_captured():
+    """Send what the cmake build prints (file descriptors 1 and 2) to a file, shown only on failure."""
+    log = tempfile.TemporaryFile(mode="w+")
+    saved = os.dup(1), os.dup(2)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.dup2(log.fileno(), 1)
+    os.dup2(log.fileno(), 2)
+    try:
+        yield log
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
+def export_fmu(model: ExplicitModel, output: str | Path, fmi_version: int = 3) -> Path:
+    """Write, compile (fmpy.build: cmake + gcc) and validate the Model Exchange FMU of `model`."""
+    if fmi_version not in (2, 3):
+        raise ExportError(f"FMI version {fmi_version} is not supported (2 or 3)")
     output = Path(output).resolve()
     identifier = _identifier(model)
     with tempfile.TemporaryDirectory(prefix="cosim-fmu-") as temporary:
         unzipdir = Path(temporary) / "fmu"
         sources = unzipdir / "sources"
         sources.mkdir(parents=True)
-        (unzipdir / "modelDescription.xml").write_text(model_description(model))
-        files = write_sources(model, sources)
-        (sources / "buildDescription.xml").write_text(_build_description(identifier, files))
+        files = write_sources(model, sources, fmi_version)
+        describe = model_description_3 if fmi_version == 3 else model_description_2
+        (unzipdir / "modelDescription.xml").write_text(describe(model, files))
+        if fmi_version == 3:
+            (sources / "buildDescription.xml").write_text(_build_description(identifier, files))
+        documentation = unzipdir / "documentation"
+        documentation.mkdir()
         for source in model.source_files:
-            documentation = unzipdir / "documentation"
-            documentation.mkdir(exist_ok=True)
             shutil.copy(source, documentation / source.name)
         build_dir = Path(temporary) / "build"
         build_dir.mkdir()
-        try:
-            _quietly(build_platform_binary, unzipdir.resolve(), build_dir)
-        except subprocess.CalledProcessError as error:
-            raise ExportError(f"compiling the FMU failed ({error.cmd[0]} exit {error.returncode}); "
-                              f"rerun with the C compiler's output: {error.output or ''}") from None
-        binary = unzipdir / "binaries" / fmpy.platform_tuple / f"{identifier}{fmpy.sharedLibraryExtension}"
+        with _output_captured() as log:
+            try:
+                build_platform_binary(unzipdir.resolve(), build_dir)
+                failure = None
+            except subprocess.CalledProcessError as error:
+                log.seek(0)
+                failure = f"compiling the FMU failed ({error.cmd[0]} exit {error.returncode}): {log.read()[-3000:]}"
+        if failure:
+            raise ExportError(failure)
+        platform = fmpy.platform_tuple if fmi_version == 3 else fmpy.platform
+        binary = unzipdir / "binaries" / platform / f"{identifier}{fmpy.sharedLibraryExtension}"
         if not binary.exists():
             raise ExportError(f"the build produced no binary at {binary}")
         output.parent.mkdir(parents=True, exist_ok=True)
@@ -190,36 +287,6 @@ def export_fmu(model: ExplicitModel, output: str | Path) -> Path:
     return output
 
 
-def _quietly(function, *args) -> None:
-    """Run the cmake build with its output captured, shown only when it fails."""
-    import contextlib
-    import io
-    import os
-    import sys
-
-    log = tempfile.TemporaryFile(mode="w+")
-    stdout, stderr = os.dup(1), os.dup(2)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os.dup2(log.fileno(), 1)
-    os.dup2(log.fileno(), 2)
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):
-            function(*args)
-    except subprocess.CalledProcessError as error:
-        os.dup2(stdout, 1)
-        os.dup2(stderr, 2)
-        log.seek(0)
-        error.output = log.read()[-4000:]
-        raise
-    finally:
-        os.dup2(stdout, 1)
-        os.dup2(stderr, 2)
-        os.close(stdout)
-        os.close(stderr)
-        log.close()
-
-
-def build_fmu(modelica_file: str | Path, model_name: str, output: str | Path) -> Path:
+def build_fmu(modelica_file: str | Path, model_name: str, output: str | Path, fmi_version: int = 3) -> Path:
     """The exporter's one entry: Modelica file and model name in, validated FMU out."""
-    return export_fmu(load_model(modelica_file, model_name), output)
+    return export_fmu(load_model(modelica_file, model_name), output, fmi_version)

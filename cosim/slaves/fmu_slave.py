@@ -12,8 +12,9 @@ import ctypes
 import shutil
 import zipfile
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -90,6 +91,16 @@ def declared_variables(description) -> dict[str, VariableInfo]:
     return variables
 
 
+class _Batch(NamedTuple):
+    """A prepared FMI get or set call: the C function, its name, its arguments, and where the values go."""
+
+    function: Callable
+    label: str
+    args: tuple
+    positions: np.ndarray
+    view: np.ndarray  # numpy view of the C buffer in args
+
+
 class FmuSlave(Slave):
     """An FMU as a slave. Use `open_fmu`, which picks the adapter for the FMU's version and kind."""
 
@@ -131,28 +142,27 @@ class FmuSlave(Slave):
                 from None
 
     # -- batched access ---------------------------------------------------------------------------------
-    def _groups(self, names: Sequence[str]):
-        """Per variable type: positions in `names`, value references, a C buffer and its numpy view."""
-        groups = []
+    def _batches(self, names: Sequence[str], setter: bool) -> list[_Batch]:
+        """One C call per variable type among `names`, with its value references and buffer prepared."""
+        batches = []
         for vtype in VariableType:
             positions = [i for i, n in enumerate(names) if self.variable(n).type is vtype]
             if not positions:
                 continue
             get_name, set_name, ctype = _ACCESS[self.major][vtype]
-            vrs = (ctypes.c_uint32 * len(positions))(*[self._vr[names[i]] for i in positions])
-            buffer = (ctype * len(positions))()
-            view = np.ctypeslib.as_array(buffer)
-            counts = (len(positions),) * (2 if self.major == 3 else 1)
-            groups.append((np.array(positions), vrs, buffer, view, counts, get_name, set_name))
-        return groups
+            label = set_name if setter else get_name
+            n = len(positions)
+            vrs = (ctypes.c_uint32 * n)(*[self._vr[names[i]] for i in positions])
+            buffer = (ctype * n)()
+            args = (self.instance, vrs, n, buffer) + ((n,) if self.major == 3 else ())  # FMI 3 adds nValues
+            batches.append(_Batch(getattr(self.fmu.dll, label), label, args, np.array(positions),
+                                  np.ctypeslib.as_array(buffer)))
+        return batches
 
     def reader(self, names: Sequence[str]) -> Reader:
-        groups = self._groups(names)
-        dll, fail = self.fmu.dll, self._fail
-        calls = [(getattr(dll, g[5]), g[5], (self.instance, g[1], g[4][0], g[2]) + g[4][1:], g[0], g[3])
-                 for g in groups]
-        if len(calls) == 1 and calls[0][4].dtype == np.float64:
-            function, label, args, _, view = calls[0]
+        batches, fail = self._batches(names, setter=False), self._fail
+        if len(batches) == 1 and batches[0].view.dtype == np.float64:
+            function, label, args, _, view = batches[0]
 
             def read_real() -> np.ndarray:
                 status = function(*args)
@@ -164,7 +174,7 @@ class FmuSlave(Slave):
         out = np.empty(len(names))
 
         def read() -> np.ndarray:
-            for function, label, args, positions, view in calls:
+            for function, label, args, positions, view in batches:
                 status = function(*args)
                 if status > 1:
                     fail(label, status)
@@ -174,13 +184,10 @@ class FmuSlave(Slave):
         return read
 
     def writer(self, names: Sequence[str]) -> Writer:
-        groups = self._groups(names)
-        dll, fail = self.fmu.dll, self._fail
-        calls = [(getattr(dll, g[6]), g[6], (self.instance, g[1], g[4][0], g[2]) + g[4][1:], g[0], g[3])
-                 for g in groups]
+        batches, fail = self._batches(names, setter=True), self._fail
 
         def write(values: np.ndarray) -> None:
-            for function, label, args, positions, view in calls:
+            for function, label, args, positions, view in batches:
                 view[:] = values[positions]
                 status = function(*args)
                 if status > 1:
