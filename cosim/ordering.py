@@ -1,9 +1,13 @@
 """Which slave steps first (Gauss-Seidel order) and whether direct feedthrough closes an algebraic loop.
 
 A connection src.y -> dst.u *binds* when some output of dst depends directly on u: dst's outputs at t+h
-then need u at t+h, so src must step before dst. Other connections only *prefer* producer-before-consumer
-and give way where they would close a cycle. A cycle of feedthrough through connections (y -> u -> y')
-is an algebraic loop, which a non-iterative master cannot solve: it is reported with its variables.
+then need u at t+h, so src must step before dst. Into an input without feedthrough (a plant's actuator
+input, say) the consumer preferably steps first: it then holds the producer's value from the start of the
+step over [t, t+h], the zero-order hold of a sampled signal, as a DAC holds its code. Preferences give way
+where they would close a cycle. So a digital loop plant -> ADC -> controller -> DAC -> plant steps the plant
+first, then each converter and the controller on fresh values, exactly as the sampled hardware does.
+A cycle of feedthrough through connections (y -> u -> y') is an algebraic loop, which a non-iterative
+master cannot solve: it is reported with its variables.
 """
 
 from __future__ import annotations
@@ -74,10 +78,12 @@ def check_no_algebraic_loop(slaves: Mapping[str, Slave], connections: Sequence[C
 
 
 def gauss_seidel_order(slaves: Mapping[str, Slave], connections: Sequence[Connection]) -> list[str]:
-    """Slaves in stepping order: binding connections are obeyed, others where they close no cycle."""
+    """Slaves in stepping order: binding connections producer first, the others consumer first where that
+    closes no cycle."""
     names = list(slaves)
     binding = {(c.source, c.target) for c in connections if c.source != c.target and _binding(slaves, c)}
-    preferred = {(c.source, c.target) for c in connections if c.source != c.target} - binding
+    preferred = {(c.target, c.source) for c in connections
+                 if c.source != c.target and (c.source, c.target) not in binding} - binding
     order: list[str] = []
     remaining = set(names)
     while remaining:

@@ -1,26 +1,60 @@
-"""A signal generator slave: each output follows a constant, a step sequence or a piecewise-linear table."""
+"""A signal generator slave: each output follows a constant, steps, a piecewise-linear table or a PRBS."""
 
 from __future__ import annotations
 
 from bisect import bisect_right
 
 import numpy as np
+from scipy.signal import max_len_seq
 
 from cosim.errors import CosimError
 from cosim.slaves.base import Causality
 from cosim.slaves.python_slave import PythonSlave, register
 
 
+class Prbs:
+    """A maximum-length pseudo-random binary sequence (scipy.signal.max_len_seq), repeated forever.
+
+    The sequence of 2^nbits - 1 bits is followed by its complement, so that high and low alternate equally
+    often: an integrating plant driven by it does not drift away.
+    spec: nbits, bit_time (s), low, high, start (s, default 0), before (value before start, default the
+    mean of low and high).
+    """
+
+    REQUIRED = ("nbits", "bit_time", "low", "high")
+    OPTIONAL = ("start", "before")
+
+    def __init__(self, name: str, spec: dict):
+        if not isinstance(spec, dict) or set(spec) - set(self.REQUIRED + self.OPTIONAL) or \
+                set(self.REQUIRED) - set(spec):
+            raise CosimError(f"signal '{name}': prbs needs {', '.join(self.REQUIRED)} and may have "
+                             f"{', '.join(self.OPTIONAL)}; got {spec!r}")
+        sequence = max_len_seq(int(spec["nbits"]))[0]
+        low, high = float(spec["low"]), float(spec["high"])
+        self.levels = [high if bit else low for bit in np.concatenate([sequence, 1 - sequence])]
+        self.bit_time, self.start = float(spec["bit_time"]), float(spec.get("start", 0.0))
+        self.before = float(spec.get("before", (low + high) / 2))
+
+    def __call__(self, time: float) -> float:
+        if time + 1e-9 < self.start:
+            return self.before
+        return self.levels[int((time - self.start + 1e-9) // self.bit_time) % len(self.levels)]
+
+
 class Signal:
-    """One signal of time. `steps` hold their value until the next point; `table` interpolates linearly."""
+    """One signal of time. `steps` hold their value until the next point; `table` interpolates linearly;
+    `prbs` is a pseudo-random binary sequence held for bit_time each."""
 
     def __init__(self, name: str, spec: float | dict):
         if isinstance(spec, (int, float)):
             spec = {"steps": [[0.0, float(spec)]]}
-        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("steps", "table"):
-            raise CosimError(f"signal '{name}' must be a number, {{steps = [[t, v], ...]}} or "
-                             f"{{table = [[t, v], ...]}}, not {spec!r}")
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("steps", "table", "prbs"):
+            raise CosimError(f"signal '{name}' must be a number, {{steps = [[t, v], ...]}}, "
+                             f"{{table = [[t, v], ...]}} or {{prbs = {{nbits, bit_time, low, high}}}}, not {spec!r}")
         self.kind, points = next(iter(spec.items()))
+        if self.kind == "prbs":
+            self.prbs = Prbs(name, points)
+            return
         try:
             points = np.asarray(points, dtype=float)
         except ValueError:
@@ -33,6 +67,8 @@ class Signal:
         self.times, self.points = points[:, 0].tolist(), points[:, 1].tolist()
 
     def __call__(self, time: float) -> float:
+        if self.kind == "prbs":
+            return self.prbs(time)
         times, points = self.times, self.points
         if self.kind == "table":
             i = bisect_right(times, time)

@@ -1,0 +1,78 @@
+"""Online ARX identification as a slave: one recursive-estimator update per sample.
+
+Inputs: `u` (DAC code) and `y` (ADC count), both taken relative to an operating point (u_offset, and
+y_offset or the first y). Outputs: the coefficients a1.. and b1.., the poles and zeros of the current model
+(magnitude `_abs` and angle `_arg`, poles sorted by decreasing magnitude, then angle), and the NCC and ZC
+statistics with their bound over a sliding window of the last `window` samples, refreshed every
+`validate_every` samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.identification.arx import ArxOrder
+from cosim.identification.recursive import ESTIMATORS
+from cosim.identification.validation import validate
+from cosim.slaves.base import Causality
+from cosim.slaves.python_slave import PythonSlave, register
+
+
+def sorted_roots(roots: np.ndarray) -> np.ndarray:
+    """Roots ordered by decreasing magnitude, then angle, so that outputs keep their meaning over time."""
+    return np.array(sorted(roots, key=lambda r: (-round(abs(r), 9), np.angle(r))), dtype=complex)
+
+
+@register("arx-identification")
+class ArxIdentification(PythonSlave):
+    def __init__(self, name: str, method: str = "RLS", na: int = 4, nb: int = 4, d: int = 0,
+                 lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0, u_offset: float = 127.5,
+                 y_offset: float | None = None, window: int = 1000, validate_every: int = 200,
+                 dt: float = 0.005):
+        super().__init__(name)
+        if method not in ESTIMATORS:
+            raise CosimError(f"slave '{name}': unknown method '{method}' (use {', '.join(ESTIMATORS)})")
+        try:
+            self.order = ArxOrder(na, nb, d)
+            self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt)
+        except ValueError as error:
+            raise CosimError(f"slave '{name}': {error}") from None
+        self.u_offset, self.y_offset = float(u_offset), y_offset
+        self.window, self.validate_every = int(window), int(validate_every)
+        self._u_in = self.declare("u", Causality.INPUT, description="Plant input (DAC code)")
+        self._y_in = self.declare("y", Causality.INPUT, description="Plant output (ADC count)")
+        names = [f"a{i}" for i in range(1, na + 1)] + [f"b{j}" for j in range(1, nb + 1)]
+        self._theta = self.index_of([self.declare(n, Causality.OUTPUT, depends_on=["u", "y"]) for n in names])
+        self._poles = self.index_of([self.declare(f"pole{i}_{part}", Causality.OUTPUT, depends_on=["u", "y"])
+                                     for i in range(1, na + 1) for part in ("abs", "arg")])
+        self._zeros = self.index_of([self.declare(f"zero{j}_{part}", Causality.OUTPUT, depends_on=["u", "y"])
+                                     for j in range(1, nb) for part in ("abs", "arg")])
+        self._stats = self.index_of([self.declare(n, Causality.OUTPUT, description=text) for n, text in (
+            ("ncc", "max |NCC(i)| over the window (Eq. 9)"), ("zc", "zero-crossing statistic (Eq. 10)"),
+            ("bound", "2.17 / sqrt(N) (Eq. 11)"), ("valid", "1 when both tests pass"))])
+        self._history = np.zeros((0, 2))
+
+    @staticmethod
+    def index_of(indices: list[int]) -> np.ndarray:
+        return np.array(indices, dtype=np.intp)
+
+    def do_step(self, time: float, step: float) -> None:
+        u, y = self.values[self._u_in], self.values[self._y_in]
+        if self.y_offset is None:
+            self.y_offset = float(y)
+        u, y = u - self.u_offset, y - self.y_offset
+        theta = self.estimator.update(u, y)
+        self.values[self._theta] = theta
+        model = self.estimator.model
+        for indices, roots in ((self._poles, model.poles()), (self._zeros, model.zeros())):
+            if len(indices):
+                slots = np.zeros(len(indices) // 2, dtype=complex)  # a vanished root reads as 0
+                roots = sorted_roots(roots)[: len(slots)]
+                slots[: len(roots)] = roots
+                self.values[indices[0::2]] = np.abs(slots)
+                self.values[indices[1::2]] = np.angle(slots)
+        self._history = np.vstack([self._history[-(self.window - 1):], [u, y]])
+        if self.estimator.samples % self.validate_every == 0 and len(self._history) >= self.window:
+            check = validate(model, self._history[:, 0], self._history[:, 1])
+            self.values[self._stats] = [check.ncc, check.zc, check.bound, float(check.passed)]

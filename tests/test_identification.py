@@ -1,0 +1,129 @@
+"""The identification numerics on synthetic data from a known 4th-order system."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from cosim.identification.arx import ArxModel, ArxOrder
+from cosim.identification.model_pool import run_pool
+from cosim.identification.order_selection import least_squares, scan_orders
+from cosim.identification.recursive import ESTIMATORS, RLS
+from cosim.identification.validation import validate, validate_residuals, zero_crossings
+
+POLES = [0.7 + 0.4j, 0.7 - 0.4j, 0.5, -0.3]
+A = np.real(np.poly(POLES))[1:]  # [-1.6, 0.78, 0.08, -0.0975]
+B = np.array([1.0, 0.5, -0.3, 0.2])
+TRUE = np.concatenate([A, B])
+ORDER = ArxOrder(4, 4, 0)
+N = 20000
+
+
+def data(noise: str, std: float, seed: int = 1):
+    """u: a random binary signal; y = B/A u + noise, the noise either ARX (e/A) or on the output."""
+    rng = np.random.default_rng(seed)
+    u = np.sign(rng.standard_normal(N))
+    e = std * rng.standard_normal(N)
+    clean = lfilter(np.r_[0.0, B], np.r_[1.0, A], u)
+    return u, clean + (lfilter([1.0], np.r_[1.0, A], e) if noise == "arx" else e)
+
+
+def relative_error(theta):
+    return np.linalg.norm(theta - TRUE) / np.linalg.norm(TRUE)
+
+
+def estimate(method, u, y, **options):
+    estimator = ESTIMATORS[method](ORDER, **options)
+    for uk, yk in zip(u, y):
+        theta = estimator.update(uk, yk)
+    return theta
+
+
+def test_model_views_agree():
+    model = ArxModel(A, B, d=1)
+    assert np.allclose(sorted(model.poles(), key=np.angle), sorted(POLES, key=np.angle))
+    tf = model.transfer_function()
+    assert np.allclose(sorted(tf.poles(), key=abs), sorted(np.r_[POLES, 0.0], key=abs))  # the delay adds z = 0
+    assert np.allclose(sorted(tf.zeros(), key=np.angle), sorted(model.zeros(), key=np.angle))
+    u = np.sign(np.random.default_rng(0).standard_normal(200))
+    y = model.simulate(u)
+    assert np.allclose(model.predict(u, y)[5:], y[5:])  # noise-free: one-step predictions are exact
+    assert y[0] == y[1] == 0.0 and y[2] == pytest.approx(B[0] * u[0])  # two samples of delay
+
+
+def test_least_squares_is_exact_without_noise():
+    u, y = data("arx", 0.0)
+    model, residuals = least_squares(u, y, ORDER)
+    assert np.allclose(model.theta, TRUE, atol=1e-9) and np.max(np.abs(residuals)) < 1e-9
+
+
+def test_order_scan_picks_the_true_order():
+    u, y = data("arx", 0.2)
+    scan = scan_orders(u, y)
+    assert scan.chosen == 4, scan.table
+    assert list(scan.table["order"]) == list(range(1, 9))
+    assert scan.table["AIC"].iloc[0] > scan.table["AIC"].iloc[3]
+
+
+@pytest.mark.parametrize("method", list(ESTIMATORS))
+def test_each_estimator_recovers_the_true_parameters_under_arx_noise(method):
+    """N = 20000, noise std 0.2 (ARX: e/A; the noise-free output has std 4.3)."""
+    u, y = data("arx", 0.2)
+    assert relative_error(estimate(method, u, y)) < 0.05
+
+
+def test_output_error_methods_are_unbiased_where_rls_is_biased():
+    """White noise on the output is coloured noise for the ARX equation: RLS converges to a wrong model."""
+    u, y = data("output", 0.5)
+    errors = {method: relative_error(estimate(method, u, y)) for method in ESTIMATORS}
+    assert errors["RLS"] > 0.5, errors
+    for method in ("IVAM", "OEFC", "OEAC"):
+        assert errors[method] < 0.15, errors
+
+
+def test_right_order_passes_validation_wrong_order_fails():
+    u, y = data("arx", 0.2)
+    right, _ = least_squares(u, y, ORDER)
+    assert validate(right, u, y).passed
+    wrong, _ = least_squares(u, y, ArxOrder(2, 2, 0))
+    check = validate(wrong, u, y)
+    assert not check.passed and abs(check.zc) > 5 * check.bound
+
+
+def test_zero_crossing_statistic():
+    rng = np.random.default_rng(3)
+    white = rng.standard_normal(10000)
+    assert abs(zero_crossings(white)) < 2.17 / np.sqrt(10000)
+    walk = np.cumsum(white)
+    assert zero_crossings(walk) < -0.9  # a random walk seldom changes sign
+    alternating = np.tile([1.0, -1.0], 100)
+    assert zero_crossings(alternating) == pytest.approx(1.0, abs=0.02)
+    assert validate_residuals(white, white, 4).zc_passed
+
+
+def test_pool_ranks_validated_models_first():
+    u, y = data("arx", 0.2)
+    ranked = run_pool(u, y, ORDER)
+    assert [c.method for c in ranked] != [] and sorted(c.method for c in ranked) == sorted(ESTIMATORS)
+    assert ranked[0].validation.passed
+    keys = [c.rank_key for c in ranked]
+    assert keys == sorted(keys)
+
+
+def test_forgetting_tracks_a_parameter_change():
+    """B grows by half at mid-run: RLS with lambda1 = 0.98 follows, without forgetting it lags behind."""
+    rng = np.random.default_rng(5)
+    u = np.sign(rng.standard_normal(N))
+    e = 0.05 * rng.standard_normal(N)
+    changed = B * 1.5
+    y = np.zeros(N)
+    for t in range(4, N):
+        b = B if t < N // 2 else changed
+        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + e[t]
+    tracking, frozen = RLS(ORDER, lambda1=0.98), RLS(ORDER)
+    for uk, yk in zip(u, y):
+        tracking.update(uk, yk)
+        frozen.update(uk, yk)
+    assert np.allclose(tracking.theta[4:], changed, rtol=0.05)
+    assert not np.allclose(frozen.theta[4:], changed, rtol=0.05)
