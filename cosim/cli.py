@@ -85,6 +85,19 @@ def _compare(args: argparse.Namespace) -> int:
     return 0 if comparison.passed else EXIT_OUTSIDE_TOLERANCE
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from cosim.studies.identification import identify
+
+    started = time.perf_counter()
+    study = identify(args.scenario, args.out, args.set, progress=not args.no_progress)
+    best = study.best
+    print(f"{study.scenario.name}: order {study.scan.chosen} chosen; best model {best.method}: NCC "
+          f"{best.validation.ncc:.5f}, ZC {best.validation.zc:+.5f}, bound {best.validation.bound:.5f} "
+          f"({'pass' if best.validation.passed else 'FAIL'}); wrote {', '.join(str(f) for f in study.files)} "
+          f"in {time.perf_counter() - started:.1f} s")
+    return 0
+
+
 def _build_fmu(args: argparse.Namespace) -> int:
     from cosim.export.fmu_builder import build_fmu
 
@@ -116,6 +129,19 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", action="store_true", help="also write a PNG plot of the recorded signals")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(handler=_run)
+
+    identify = commands.add_parser(
+        "identify", help="run an identification scenario and write the order scan, model pool and report",
+        description="Run a scenario holding an arx-identification slave, then analyse the recorded plant input "
+                    "and output: AIC/FPE order scan (the paper's Fig. 8), the model pool of RLS, IVAM, OEFC and "
+                    "OEAC with NCC/ZC validation (Table 3), and the re-convergence after a [[changes]] entry.")
+    identify.add_argument("scenario", metavar="SCENARIO")
+    identify.add_argument("--out", default="out/identification", metavar="DIR",
+                          help="where to write (default: ./out/identification)")
+    identify.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
+                          help="override a start value or parameter (repeatable)")
+    identify.add_argument("--no-progress", action="store_true", help="no progress bar")
+    identify.set_defaults(handler=_identify)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",
                                description="Show an FMU's FMI version, kind and its inputs, outputs and "

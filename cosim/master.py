@@ -1,6 +1,7 @@
 """The master algorithm: fixed communication step, multi-rate slaves, Gauss-Seidel or Jacobi.
 
-It knows slaves only through the slave protocol (cosim.slaves.base). Everything a step needs is prepared
+It knows slaves only through the slave protocol (cosim.slaves.base); observers watch a run, manipulators
+change variables during it (libcosim's terms). Everything a step needs is prepared
 in `_prepare`: per slave the readers and writers of its incoming connections, grouped by source slave,
 so a communication step is a loop over a short list of closures.
 """
@@ -28,6 +29,16 @@ class Observer:
 
     def finish(self, error: BaseException | None) -> None:
         """The run ended, successfully when `error` is None; results must be left valid on disk."""
+
+
+class Manipulator:
+    """Changes variables during a run (fault injection, scheduled events): called before each step."""
+
+    def start(self, master: Master, time: float) -> None:
+        """The slaves are initialized."""
+
+    def manipulate(self, step_index: int, time: float) -> None:
+        """Communication step `step_index` (from 0) is about to start at `time`."""
 
 
 @dataclass
@@ -85,7 +96,7 @@ class Master:
                 for k in range(period)]
 
     def run(self, start_time: float, stop_time: float, start_values: Mapping[str, Mapping[str, float]] | None = None,
-            observers: Sequence[Observer] = ()) -> float:
+            observers: Sequence[Observer] = (), manipulators: Sequence[Manipulator] = ()) -> float:
         """Initialize, step until stop_time, terminate; returns the time reached."""
         if stop_time <= start_time:
             raise CosimError(f"the stop time ({stop_time}) must be after the start time ({start_time})")
@@ -103,10 +114,14 @@ class Master:
                 stepper.slave.start()
             for observer in observers:
                 observer.start(self, start_time)
+            for manipulator in manipulators:
+                manipulator.start(self, start_time)
             schedule = self._schedule(steppers)
             period = len(schedule)
             jacobi = self.algorithm == "jacobi"
             for k in range(steps):
+                for manipulator in manipulators:
+                    manipulator.manipulate(k, time)
                 due = schedule[k % period]
                 if jacobi:
                     for _, _, transfers in due:

@@ -7,6 +7,7 @@ suggests the nearest valid name. See scenarios/open-loop.toml for the format:
     [slaves.NAME] fmu = "path.fmu" (relative to this file) or type = "registered-python-slave",
                   interface, tolerance, step_multiple, [slaves.NAME.parameters], [slaves.NAME.start]
     [[connections]] from = "slave.output", to = "slave.input"
+    [[changes]]   time = 30.0, set = "slave.variable", value = 0.8 (a parameter or input stepped mid-run)
     [record]      variables = ["slave.variable" | "slave.*"], interval (s), file (CSV name)
 """
 
@@ -20,16 +21,18 @@ from pathlib import Path
 
 import cosim
 from cosim.errors import CosimError, ScenarioError, did_you_mean
+from cosim.manipulators import Change
 from cosim.ordering import AlgebraicLoopError, Connection, check_no_algebraic_loop
 from cosim.slaves.base import Causality, Slave
 from cosim.slaves.fmu_slave import open_fmu
 from cosim.slaves.python_slave import create_python_slave, registered_types, slave_class
 
-TOP_KEYS = ("description", "simulation", "slaves", "connections", "record")
+TOP_KEYS = ("description", "simulation", "slaves", "connections", "changes", "record")
 SIMULATION_KEYS = ("start", "stop", "step", "algorithm", "seed")
 SLAVE_KEYS = ("fmu", "type", "interface", "tolerance", "step_multiple", "parameters", "start")
 CONNECTION_KEYS = ("from", "to")
 RECORD_KEYS = ("variables", "interval", "file")
+CHANGE_KEYS = ("time", "set", "value")
 INTERFACES = ("CoSimulation", "ModelExchange")
 
 
@@ -52,6 +55,7 @@ class Scenario:
     record_columns: list[str]
     record_interval_steps: int
     record_file: str
+    changes: list[Change] = field(default_factory=list)
     seeds: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     overrides: dict = field(default_factory=dict)
@@ -253,6 +257,28 @@ def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connec
     return connections
 
 
+def _changes(reader: _Reader, data, slaves: dict[str, Slave], start: float, stop: float,
+             warnings: list[str]) -> list[Change]:
+    if not isinstance(data, list):
+        raise reader.error("changes", "must be an array of tables: [[changes]] time = ..., set = ..., value = ...")
+    changes = []
+    for i, entry in enumerate(data):
+        key = f"changes[{i}]"
+        entry = reader.table(key, CHANGE_KEYS, entry)
+        time = float(reader.number(entry, key, "time"))
+        value = float(reader.number(entry, key, "value"))
+        if time < start:
+            raise reader.error(f"{key}.time", f"{time} is before the start time {start}")
+        if time > stop:
+            warnings.append(f"{reader.path}: {key} at t = {time:g} comes after the stop time {stop:g}; "
+                            f"it is not applied")
+        slave, variable = _variable_ref(reader, f"{key}.set", entry.get("set"), slaves)
+        if slaves[slave].variables[variable].causality is Causality.OUTPUT:
+            raise reader.error(f"{key}.set", f"'{entry['set']}' is an output; only inputs and parameters can be set")
+        changes.append(Change(time, slave, variable, value))
+    return changes
+
+
 def _record(reader: _Reader, data: dict, slaves: dict[str, Slave], step: float, name: str):
     data = reader.table("record", RECORD_KEYS, data)
     patterns = data.get("variables", [f"{n}.*" for n in slaves])
@@ -331,8 +357,9 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
     warnings = [f"{path}: input '{n}.{v}' is not connected; it keeps its start value"
                 for n, slave in slaves.items() for v in slave.names(Causality.INPUT)
                 if (n, v) not in driven and v not in start_values[n]]
+    changes = _changes(reader, data.get("changes", []), slaves, start, stop, warnings)
     columns, interval_steps, file = _record(reader, data.get("record", {}), slaves, step, path.stem)
     description = data.get("description", "")
     return Scenario(path, text, path.stem, description if isinstance(description, str) else "", start, stop,
                     step, algorithm, slaves, start_values, multiples, connections, columns, interval_steps, file,
-                    seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or [])})
+                    changes, seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or [])})

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from cosim.manipulators import ScheduledChanges
 from cosim.master import Master
 from cosim.observers import ProgressBar, Recorder, scenario_metadata
 from cosim.scenario import Scenario, load_scenario
@@ -31,7 +32,8 @@ def run(scenario: Scenario, out_dir: str | Path = "out", progress: bool = True) 
     observers = [recorder]
     if progress:
         observers.append(ProgressBar(round((scenario.stop - scenario.start) / scenario.step), scenario.name))
-    master.run(scenario.start, scenario.stop, scenario.start_values, observers)
+    manipulators = [ScheduledChanges(scenario.changes)] if scenario.changes else []
+    master.run(scenario.start, scenario.stop, scenario.start_values, observers, manipulators)
     return RunResult(scenario, recorder.csv_path, recorder.frame())
 
 

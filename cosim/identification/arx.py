@@ -99,6 +99,15 @@ class ArxModel:
         b = np.trim_zeros(self.b, "f")
         return np.roots(b) if len(b) > 1 else np.zeros(0, complex)
 
+    def integrator_gain(self) -> float:
+        """The slope of the output per unit of constant input, for a model with an integrator (A(1) = 0).
+
+        Near z = 1, A(z^-1) = -(sum_i i a_i) (1 - z^-1), so B/A acts as B(1) / (-(sum_i i a_i)) / (1 - z^-1):
+        for the regulator, counts per sample per code, which follows the motor's speed per volt.
+        """
+        slope = -float(np.dot(np.arange(1, len(self.a) + 1), self.a))
+        return float(np.sum(self.b)) / slope if slope else float("nan")
+
     def transfer_function(self) -> control.TransferFunction:
         """The model as a python-control discrete transfer function z^-d B / A."""
         numerator, denominator = self._polynomials()

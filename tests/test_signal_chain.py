@@ -1,0 +1,75 @@
+"""DAC with motor driver, ADC, PRBS signals, scheduled changes and the online identification slave."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.errors import CosimError
+from cosim.scenario import load_scenario
+from cosim.simulation import run_scenario
+from cosim.slaves.signal_chain import Adc, driver_voltage
+from cosim.slaves.signal_source import Signal
+from conftest import ROOT
+
+
+def test_motor_driver_has_the_dead_zone_and_full_scale_of_the_paper():
+    volts = [driver_voltage(c, 12.0, (100, 155)) for c in range(256)]
+    assert all(v == 0.0 for v in volts[100:156])  # 100..155 cannot actuate the motor
+    assert volts[254] == 12.0 and volts[1] == -12.0 and volts[255] == 12.0 and volts[0] == -12.0
+    assert all(np.diff(volts) >= 0)
+    assert driver_voltage(195.4, 12.0, (100, 155)) == driver_voltage(195, 12.0, (100, 155))  # codes are integers
+
+
+def test_adc_quantizes_and_clips_with_reproducible_noise():
+    def sample(voltage, **options):
+        adc = Adc("adc", **options)
+        adc.setup(0.0, 1.0, {"voltage": voltage})
+        adc.start()
+        return [adc.do_step(0.005 * k, 0.005) or adc.get(["code"])[0] for k in range(50)]
+
+    assert sample(2.5) == [round(2.5 * 51)] * 50 and sample(-1.0) == [0.0] * 50 and sample(7.0) == [255.0] * 50
+    noisy = sample(2.5, noise_std=0.02, seed=4)
+    assert noisy == sample(2.5, noise_std=0.02, seed=4) and len(set(noisy)) > 1
+    assert all(c == int(c) for c in noisy)
+
+
+def test_prbs_is_balanced_periodic_and_waits_for_its_start():
+    signal = Signal("code", {"prbs": {"nbits": 5, "bit_time": 0.2, "low": 60, "high": 195, "start": 1.0}})
+    assert signal(0.5) == 127.5
+    period = 2 * 31 * 0.2
+    values = [signal(1.0 + 0.2 * k + 0.1) for k in range(62)]
+    assert values.count(60.0) == values.count(195.0) == 31
+    assert [signal(1.1 + period + 0.2 * k) for k in range(62)] == values
+    with pytest.raises(CosimError, match="prbs needs"):
+        Signal("code", {"prbs": {"nbits": 5, "bit_time": 0.2}})
+
+
+def test_changes_are_validated(tmp_path):
+    text = (ROOT / "scenarios" / "identification.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
+    for bad, message in (('set = "plant.Bl"', "changes[0].set: slave 'plant'"),
+                         ("time = 60.0", "changes[0].time: -1.0 is before the start time")):
+        path = tmp_path / "bad.toml"
+        replacement = {'set = "plant.Bl"': 'set = "plant.Bll"', "time = 60.0": "time = -1.0"}[bad]
+        path.write_text(text.replace(bad, replacement, 1))
+        with pytest.raises(CosimError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            load_scenario(path)
+
+
+def test_a_change_after_the_stop_time_is_a_warning():
+    scenario = load_scenario("identification", stop_time=25.0)
+    assert any("changes[0] at t = 60 comes after the stop time 25" in w for w in scenario.warnings)
+
+
+def test_identification_slave_runs_online_and_the_same_seed_gives_the_same_csv(tmp_path):
+    first = run_scenario("identification", tmp_path / "a", stop_time=25.0, progress=False).frame
+    second = run_scenario("identification", tmp_path / "b", stop_time=25.0, progress=False).frame
+    pd.testing.assert_frame_equal(first, second)
+    last = first.iloc[-1]
+    assert last["identification.pole1_abs"] == pytest.approx(1.0, abs=0.01)  # the brush integrates the speed
+    assert last["identification.bound"] == pytest.approx(2.17 / np.sqrt(4000 - 4))  # window less 4 lags
+    assert np.isfinite(first.filter(like="identification.").to_numpy()).all()
+    other_seed = run_scenario("identification", tmp_path / "c", stop_time=25.0, sets=["adc.seed=2"],
+                              progress=False).frame
+    assert not other_seed["adc.code"].equals(first["adc.code"])
