@@ -6,6 +6,8 @@ ME path: `cosim run` of benchmarks/plant-only.toml (plant FMU + signal source, 2
 fmpy.simulate_fmu with CVode on the same FMU, inputs, tolerance and output grid.
 CS path: two FMI 3.0 CS FMUs (fmpy's C template, whose doStep does nothing, so only orchestration is
 timed) and one connection, the master against a raw loop of fmpy's high-level calls doing the same work.
+Recursive estimators: microseconds per sample of RLS, IVAM, OEFC and OEAC on a 4th-order ARX model
+(8 parameters), and each one's cost relative to RLS.
 """
 
 from __future__ import annotations
@@ -151,6 +153,23 @@ def co_simulation(repeat: int, steps: int) -> tuple[float, float]:
     return master_time, raw_time
 
 
+def estimators(repeat: int, samples: int = 20000) -> dict[str, float]:
+    from cosim.identification.arx import ArxOrder
+    from cosim.identification.recursive import ESTIMATORS
+
+    rng = np.random.default_rng(0)
+    u = np.sign(rng.standard_normal(samples))
+    y = np.cumsum(u) * 0.01 + rng.standard_normal(samples)
+    costs = {}
+    for name, cls in ESTIMATORS.items():
+        def feed():
+            estimator = cls(ArxOrder(4, 4, 0))
+            for uk, yk in zip(u.tolist(), y.tolist()):
+                estimator.update(uk, yk)
+        costs[name] = best_of(repeat, feed) / samples
+    return costs
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5, help="repetitions, best kept (default 5)")
@@ -168,6 +187,11 @@ def main() -> None:
     print(f"  master             {master_time / args.cs_steps * 1e6:8.2f} us/step")
     print(f"  raw fmpy loop      {raw_time / args.cs_steps * 1e6:8.2f} us/step")
     print(f"  ratio master/raw   {master_time / raw_time:8.2f}   (goal <= 1.2)")
+    costs = estimators(args.repeat)
+    print("Recursive estimators, 4th-order ARX (8 parameters), per sample:")
+    for name, cost in costs.items():
+        goal = "   (goal: RLS well under 50 us)" if name == "RLS" else ""
+        print(f"  {name:<5} {cost * 1e6:8.1f} us   {cost / costs['RLS']:5.2f} x RLS{goal}")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,8 @@ from cosim.slaves.identification import ArxIdentification  # noqa: E402
 
 #: a 1-second median smooths the online estimate before it is compared with the batch value
 SMOOTHING_S = 1.0
+#: the order the paper identified (Fig. 8, Table 3)
+PAPER_ORDER = 4
 
 
 @dataclass
@@ -48,7 +50,8 @@ class IdentificationStudy:
     samples: int
     scan: OrderScan
     pool: list[Candidate]
-    wrong_order: Candidate
+    paper_order: Candidate  # the best of the pool at the paper's order 4
+    wrong_order: Candidate  # the best of the pool at a deliberately low order
     reconvergence: Reconvergence | None
     files: list[Path] = field(default_factory=list)
 
@@ -121,10 +124,11 @@ def identify(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     window = min(slave.window, len(y_healthy))
     pool = run_pool(u_healthy, y_healthy, ArxOrder(scan.chosen, scan.chosen, slave.order.d),
                     validation_samples=window, dt=scenario.step)
-    low = run_pool(u_healthy, y_healthy, ArxOrder(wrong_order, wrong_order, slave.order.d), validation_samples=window,
-                   dt=scenario.step)[0]
+    paper, low = (run_pool(u_healthy, y_healthy, ArxOrder(n, n, slave.order.d), validation_samples=window,
+                           dt=scenario.step)[0] for n in (PAPER_ORDER, wrong_order))
     reconvergence = _reconvergence(frame, ident_name, slave, u, y, change.time, scenario.step) if change else None
-    study = IdentificationStudy(scenario, int(healthy.sum()), scan, pool, low, reconvergence, [result.csv_path])
+    study = IdentificationStudy(scenario, int(healthy.sum()), scan, pool, paper, low, reconvergence,
+                                [result.csv_path])
     _write(study, Path(out_dir), frame, ident_name, slave)
     return study
 
@@ -149,7 +153,7 @@ def _write(study: IdentificationStudy, out: Path, frame: pd.DataFrame, name: str
     pool = pd.DataFrame([{"method": c.method, "order": c.model.order.na, "NCC": c.validation.ncc,
                           "ZC": c.validation.zc, "bound": c.validation.bound, "passed": c.validation.passed,
                           "residual variance": c.variance, "integrator gain": c.model.integrator_gain()}
-                         for c in study.pool + [study.wrong_order]])
+                         for c in study.pool + [study.paper_order, study.wrong_order]])
     pool.to_csv(out / "model_pool.csv", index=False, float_format="%.8g")
 
     gains = _integrator_gains(frame, name, slave.order)
@@ -198,11 +202,12 @@ def report(study: IdentificationStudy) -> str:
         "| method | order | NCC | ZC | bound | result |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
-    for c in study.pool + [study.wrong_order]:
+    for c in study.pool + [study.paper_order, study.wrong_order]:
         v = c.validation
         lines.append(f"| {c.method} | {c.model.order.na} | {v.ncc:.5f} | {v.zc:+.5f} | {v.bound:.5f} | "
                      f"{verdict(v.passed)} |")
-    lines += ["", f"The last row is the best of the pool at the deliberately low order {study.wrong_order.model.order.na}.",
+    lines += ["", f"The last two rows are the best of the pool at the paper's order {PAPER_ORDER} and at the "
+                  f"deliberately low order {study.wrong_order.model.order.na}.",
               "", "## Order scan (like the paper's Fig. 8)", "", "| order | AIC | FPE |", "| --- | --- | --- |"]
     for _, row in study.scan.table.iterrows():
         lines.append(f"| {int(row['order'])} | {row['AIC']:.5f} | {row['FPE']:.5f} |")
