@@ -112,26 +112,18 @@ NO_VARIABLES_OF_TYPE(String)
 /* ---- FMU state: all variables, so a master can roll back ---- */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    ModelState *s;
     INSTANCE;
-    s = *FMUstate ? (ModelState *)*FMUstate : (ModelState *)malloc(sizeof(ModelState));
-    if (!s) return fmi2Error;
-    memcpy(s->values, m->model.values, sizeof(s->values));
-    *FMUstate = s;
-    return fmi2OK;
+    return status(model_state_get(&m->model, FMUstate));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     INSTANCE;
-    if (!FMUstate) return fmi2Error;
-    memcpy(m->model.values, ((ModelState *)FMUstate)->values, sizeof(m->model.values));
-    m->model.dirty = 1;
-    return fmi2OK;
+    return status(model_state_set(&m->model, FMUstate));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     INSTANCE;
-    if (FMUstate) { free(*FMUstate); *FMUstate = NULL; }
+    model_state_free(FMUstate);
     return fmi2OK;
 }
 
@@ -143,19 +135,13 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     INSTANCE;
-    if (size != sizeof(ModelState) || !FMUstate) return fmi2Error;
-    memcpy(serializedState, FMUstate, sizeof(ModelState));
-    return fmi2OK;
+    return status(model_state_serialize(FMUstate, (unsigned char *)serializedState, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     INSTANCE;
-    if (size != sizeof(ModelState)) return fmi2Error;
-    if (!*FMUstate) *FMUstate = malloc(sizeof(ModelState));
-    if (!*FMUstate) return fmi2Error;
-    memcpy(*FMUstate, serializedState, sizeof(ModelState));
-    return fmi2OK;
+    return status(model_state_deserialize((const unsigned char *)serializedState, size, FMUstate));
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

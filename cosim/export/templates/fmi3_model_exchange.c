@@ -191,26 +191,18 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 /* ---- FMU state: all variables, so a master can roll back ---- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    ModelState *s;
     INSTANCE;
-    s = *FMUState ? (ModelState *)*FMUState : (ModelState *)malloc(sizeof(ModelState));
-    if (!s) return fmi3Error;
-    memcpy(s->values, m->model.values, sizeof(s->values));
-    *FMUState = s;
-    return fmi3OK;
+    return status(model_state_get(&m->model, FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     INSTANCE;
-    if (!FMUState) return fmi3Error;
-    memcpy(m->model.values, ((ModelState *)FMUState)->values, sizeof(m->model.values));
-    m->model.dirty = 1;
-    return fmi3OK;
+    return status(model_state_set(&m->model, FMUState));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     INSTANCE;
-    if (FMUState) { free(*FMUState); *FMUState = NULL; }
+    model_state_free(FMUState);
     return fmi3OK;
 }
 
@@ -223,19 +215,13 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     INSTANCE;
-    if (size != sizeof(ModelState) || !FMUState) return fmi3Error;
-    memcpy(serializedState, FMUState, sizeof(ModelState));
-    return fmi3OK;
+    return status(model_state_serialize(FMUState, serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     INSTANCE;
-    if (size != sizeof(ModelState)) return fmi3Error;
-    if (!*FMUState) *FMUState = malloc(sizeof(ModelState));
-    if (!*FMUState) return fmi3Error;
-    memcpy(*FMUState, serializedState, sizeof(ModelState));
-    return fmi3OK;
+    return status(model_state_deserialize(serializedState, size, FMUState));
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,

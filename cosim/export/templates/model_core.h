@@ -124,4 +124,39 @@ static int model_get_derivatives(Model *m, double derivatives[]) {
     return 0;
 }
 
+/* FMU states: a copy of all variables, so that a master can roll back. Each returns 0 or -1. */
+
+static int model_state_get(Model *m, void **state) {
+    ModelState *s = *state ? (ModelState *)*state : (ModelState *)malloc(sizeof(ModelState));
+    if (!s) return -1;
+    memcpy(s->values, m->values, sizeof(s->values));
+    *state = s;
+    return 0;
+}
+
+static int model_state_set(Model *m, const void *state) {
+    if (!state) return -1;
+    memcpy(m->values, ((const ModelState *)state)->values, sizeof(m->values));
+    m->dirty = 1;
+    return 0;
+}
+
+static void model_state_free(void **state) {
+    if (state) { free(*state); *state = NULL; }
+}
+
+static int model_state_serialize(const void *state, unsigned char bytes[], size_t size) {
+    if (size != sizeof(ModelState) || !state) return -1;
+    memcpy(bytes, state, sizeof(ModelState));
+    return 0;
+}
+
+static int model_state_deserialize(const unsigned char bytes[], size_t size, void **state) {
+    if (size != sizeof(ModelState)) return -1;
+    if (!*state) *state = malloc(sizeof(ModelState));
+    if (!*state) return -1;
+    memcpy(*state, bytes, sizeof(ModelState));
+    return 0;
+}
+
 #endif
