@@ -24,7 +24,8 @@ Phi and nu0:
   nu0 = y - theta_e^T Phi_e; C adapts (towards A) and the predictor stays theta^T Phi.
 
 IVAM, OEFC and OEAC start with `startup` samples of RLS (Landau: about 12 max(na + 1, nb + d)), from which
-they take their initial theta, F and the compensator. F(0) = f0 I, theta(0) = 0.
+they take their initial theta and the compensator; their gain then restarts at f0 I, because the start-up
+RLS gain has already shrunk around an estimate that coloured noise biases. F(0) = f0 I, theta(0) = 0.
 """
 
 from __future__ import annotations

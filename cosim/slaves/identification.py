@@ -42,20 +42,18 @@ class ArxIdentification(PythonSlave):
         self.window, self.validate_every = int(window), int(validate_every)
         self._u_in = self.declare("u", Causality.INPUT, description="Plant input (DAC code)")
         self._y_in = self.declare("y", Causality.INPUT, description="Plant output (ADC count)")
-        names = [f"a{i}" for i in range(1, na + 1)] + [f"b{j}" for j in range(1, nb + 1)]
-        self._theta = self.index_of([self.declare(n, Causality.OUTPUT, depends_on=["u", "y"]) for n in names])
-        self._poles = self.index_of([self.declare(f"pole{i}_{part}", Causality.OUTPUT, depends_on=["u", "y"])
-                                     for i in range(1, na + 1) for part in ("abs", "arg")])
-        self._zeros = self.index_of([self.declare(f"zero{j}_{part}", Causality.OUTPUT, depends_on=["u", "y"])
-                                     for j in range(1, nb) for part in ("abs", "arg")])
-        self._stats = self.index_of([self.declare(n, Causality.OUTPUT, description=text) for n, text in (
-            ("ncc", "max |NCC(i)| over the window (Eq. 9)"), ("zc", "zero-crossing statistic (Eq. 10)"),
-            ("bound", "2.17 / sqrt(N) (Eq. 11)"), ("valid", "1 when both tests pass"))])
+        coefficients = [f"a{i}" for i in range(1, na + 1)] + [f"b{j}" for j in range(1, nb + 1)]
+        poles = [f"pole{i}_{part}" for i in range(1, na + 1) for part in ("abs", "arg")]
+        zeros = [f"zero{j}_{part}" for j in range(1, nb) for part in ("abs", "arg")]
+        for output in coefficients + poles + zeros:
+            self.declare(output, Causality.OUTPUT, depends_on=["u", "y"])
+        for output, text in (("ncc", "max |NCC(i)| over the window (Eq. 9)"),
+                             ("zc", "zero-crossing statistic (Eq. 10)"), ("bound", "2.17 / sqrt(N) (Eq. 11)"),
+                             ("valid", "1 when both tests pass")):
+            self.declare(output, Causality.OUTPUT, description=text)
+        self._theta, self._poles, self._zeros = self.index(coefficients), self.index(poles), self.index(zeros)
+        self._stats = self.index(["ncc", "zc", "bound", "valid"])
         self._history = np.zeros((0, 2))
-
-    @staticmethod
-    def index_of(indices: list[int]) -> np.ndarray:
-        return np.array(indices, dtype=np.intp)
 
     def do_step(self, time: float, step: float) -> None:
         u, y = self.values[self._u_in], self.values[self._y_in]
