@@ -1,7 +1,8 @@
 """Online ARX identification as a slave: one recursive-estimator update per sample.
 
-Inputs: `u` (DAC code) and `y` (ADC count), both taken relative to an operating point (u_offset, and
-y_offset or the first y). Outputs: the coefficients a1.. and b1.., the poles and zeros of the current model
+Inputs: `u` (DAC code) and `y` (ADC count). The plant input is the code's distance from the motor driver's
+dead zone when `dead_zone` is given (what the armature voltage is proportional to), else the code less
+`u_offset`; the output is taken relative to y_offset, or to the first y. Outputs: the coefficients a1.. and b1.., the poles and zeros of the current model
 (magnitude `_abs` and angle `_arg`, poles sorted by decreasing magnitude, then angle), and the NCC and ZC
 statistics with their bound over a sliding window of the last `window` samples, refreshed every
 `validate_every` samples.
@@ -17,6 +18,7 @@ from cosim.identification.recursive import ESTIMATORS
 from cosim.identification.validation import validate
 from cosim.slaves.base import Causality
 from cosim.slaves.python_slave import PythonSlave, register
+from cosim.slaves.signal_chain import beyond_dead_zone
 
 
 def sorted_roots(roots: np.ndarray) -> np.ndarray:
@@ -28,8 +30,8 @@ def sorted_roots(roots: np.ndarray) -> np.ndarray:
 class ArxIdentification(PythonSlave):
     def __init__(self, name: str, method: str = "RLS", na: int = 4, nb: int = 4, d: int = 0,
                  lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0, u_offset: float = 127.5,
-                 y_offset: float | None = None, window: int = 1000, validate_every: int = 200,
-                 dt: float = 0.005):
+                 dead_zone: list[float] | None = None, y_offset: float | None = None, window: int = 1000,
+                 validate_every: int = 200, dt: float = 0.005):
         super().__init__(name)
         if method not in ESTIMATORS:
             raise CosimError(f"slave '{name}': unknown method '{method}' (use {', '.join(ESTIMATORS)})")
@@ -38,7 +40,10 @@ class ArxIdentification(PythonSlave):
             self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt)
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
+        if dead_zone is not None and (len(dead_zone) != 2 or dead_zone[0] > dead_zone[1]):
+            raise CosimError(f"slave '{name}': dead_zone must be [low, high]")
         self.u_offset, self.y_offset = float(u_offset), y_offset
+        self.dead_zone = None if dead_zone is None else (float(dead_zone[0]), float(dead_zone[1]))
         self.window, self.validate_every = int(window), int(validate_every)
         self._u_in = self.declare("u", Causality.INPUT, description="Plant input (DAC code)")
         self._y_in = self.declare("y", Causality.INPUT, description="Plant output (ADC count)")
@@ -55,11 +60,17 @@ class ArxIdentification(PythonSlave):
         self._stats = self.index(["ncc", "zc", "bound", "valid"])
         self._history = np.zeros((0, 2))
 
+    def plant_input(self, code):
+        """The input the model relates to the output: beyond the dead zone, or relative to u_offset."""
+        if self.dead_zone is not None:
+            return beyond_dead_zone(code, self.dead_zone)
+        return np.asarray(code, dtype=float) - self.u_offset
+
     def do_step(self, time: float, step: float) -> None:
         u, y = self.values[self._u_in], self.values[self._y_in]
         if self.y_offset is None:
             self.y_offset = float(y)
-        u, y = u - self.u_offset, y - self.y_offset
+        u, y = float(self.plant_input(u)), y - self.y_offset
         theta = self.estimator.update(u, y)
         self.values[self._theta] = theta
         model = self.estimator.model

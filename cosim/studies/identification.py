@@ -114,7 +114,7 @@ def identify(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
             scenario.record_columns.append(column)
     result = run(scenario, out_dir, progress)
     frame = result.frame
-    u = frame[u_column].to_numpy() - slave.u_offset
+    u = slave.plant_input(frame[u_column].to_numpy())
     y = frame[y_column].to_numpy()
     y = y - (slave.y_offset if slave.y_offset is not None else y[0])
     change = scenario.changes[0] if scenario.changes else None
@@ -181,8 +181,8 @@ def report(study: IdentificationStudy) -> str:
         f"# Identification: {study.scenario.name}",
         "",
         f"Written by `cosim identify {study.scenario.name}`; {study.samples} samples at "
-        f"{1 / study.scenario.step:g} Hz before the first change. Input u = DAC code - offset, output y = ADC count"
-        f" - its first value.",
+        f"{1 / study.scenario.step:g} Hz before the first change. Input u = the DAC code's distance from the dead "
+        f"zone (or the code less an offset), output y = ADC count less its first value.",
         "",
         f"## Model properties (like the paper's Table 3): {best.method}, order {best.model.order.na}",
         "",
