@@ -9,7 +9,7 @@ import pytest
 from cosim.errors import CosimError
 from cosim.scenario import load_scenario
 from cosim.simulation import run_scenario
-from cosim.slaves.signal_chain import Adc, driver_voltage
+from cosim.slaves.signal_chain import Adc, beyond_dead_zone, driver_voltage
 from cosim.slaves.signal_source import Signal
 from conftest import ROOT
 
@@ -20,6 +20,7 @@ def test_motor_driver_has_the_dead_zone_and_full_scale_of_the_paper():
     assert volts[254] == 12.0 and volts[1] == -12.0 and volts[255] == 12.0 and volts[0] == -12.0
     assert all(np.diff(volts) >= 0)
     assert driver_voltage(195.4, 12.0, (100, 155)) == driver_voltage(195, 12.0, (100, 155))  # codes are integers
+    assert beyond_dead_zone([60, 100, 127, 155, 195], (100, 155)).tolist() == [-40, 0, 0, 0, 40]
 
 
 def test_adc_quantizes_and_clips_with_reproducible_noise():
