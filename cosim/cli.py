@@ -6,6 +6,7 @@ Every error the user can cause is one line on stderr and a non-zero exit code, n
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -15,6 +16,7 @@ from cosim.errors import CosimError
 
 EXIT_ERROR = 2
 EXIT_OUTSIDE_TOLERANCE = 1
+EXIT_INTERNAL = 3
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -182,6 +184,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted; results recorded so far were written", file=sys.stderr)
         return 130
+    except Exception as error:  # a defect of ours, or an input no check foresaw: still one line
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        print(f"error: unexpected {type(error).__name__}: {error} (set COSIM_DEBUG=1 for the traceback)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -49,12 +49,17 @@ def read_result(path: str | Path) -> pd.DataFrame:
         frame = pd.read_csv(path)
     except FileNotFoundError:
         raise CosimError(f"result file not found: {path}") from None
+    except OSError as error:
+        raise CosimError(f"cannot read {path}: {error.strerror or error}") from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
         raise CosimError(f"{path} is not a result CSV: {error}") from None
     if "time" not in frame.columns:
         raise CosimError(f"{path} has no 'time' column")
     if len(frame) == 0:
         raise CosimError(f"{path} has no rows")
+    text = [c for c in frame.columns if not pd.api.types.is_numeric_dtype(frame[c])]
+    if text:
+        raise CosimError(f"{path}: column '{text[0]}' is not numeric")
     return frame
 
 

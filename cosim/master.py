@@ -89,11 +89,22 @@ class Master:
         return steppers
 
     @staticmethod
-    def _schedule(steppers: list[_Stepper]) -> list[list[tuple]]:
-        """For each step index modulo the multiples' common period: (do_step, h, transfers) of the due slaves."""
+    def _schedule(steppers: list[_Stepper], steps: int, step: float) -> tuple[list[list[tuple]], list[tuple]]:
+        """(do_step, communication steps n of the macro step, its length, transfers) of the slaves due in each
+        communication step, by index modulo the multiples' common period, and for the run's last step.
+
+        A slave with step multiple m makes its macro step m h during the communication step at which that
+        macro step ends, so its outputs are never ahead of the master's time; the run's last step ends every
+        unfinished macro step early, so no slave steps past the stop time.
+        """
         period = math.lcm(*(s.multiple for s in steppers)) if steppers else 1
-        return [[(s.slave.do_step, s.step, tuple(s.transfers)) for s in steppers if k % s.multiple == 0]
-                for k in range(period)]
+        schedule = [[(s.slave.do_step, s.multiple, s.step, tuple(s.transfers)) for s in steppers
+                     if (k + 1) % s.multiple == 0] for k in range(period)]
+        last = []
+        for s in steppers:
+            n = steps % s.multiple or s.multiple
+            last.append((s.slave.do_step, n, n * step, tuple(s.transfers)))
+        return schedule, last
 
     def run(self, start_time: float, stop_time: float, start_values: Mapping[str, Mapping[str, float]] | None = None,
             observers: Sequence[Observer] = (), manipulators: Sequence[Manipulator] = ()) -> float:
@@ -102,6 +113,9 @@ class Master:
             raise CosimError(f"the stop time ({stop_time}) must be after the start time ({start_time})")
         start_values = start_values or {}
         steps = round((stop_time - start_time) / self.step)
+        if steps < 1 or abs(steps * self.step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+            raise CosimError(f"the run from {start_time:g} to {stop_time:g} s is not a whole number of "
+                             f"communication steps of {self.step:g} s")
         time = start_time
         error: BaseException | None = None
         try:
@@ -116,25 +130,26 @@ class Master:
                 observer.start(self, start_time)
             for manipulator in manipulators:
                 manipulator.start(self, start_time)
-            schedule = self._schedule(steppers)
+            schedule, last = self._schedule(steppers, steps, self.step)
             period = len(schedule)
             jacobi = self.algorithm == "jacobi"
+            h = self.step
             for k in range(steps):
                 for manipulator in manipulators:
                     manipulator.manipulate(k, time)
-                due = schedule[k % period]
+                due = last if k == steps - 1 else schedule[k % period]
                 if jacobi:
-                    for _, _, transfers in due:
+                    for _, _, _, transfers in due:
                         for read, write in transfers:
                             write(read())
-                    for do_step, h, _ in due:
-                        do_step(time, h)
+                    for do_step, n, length, _ in due:
+                        do_step(start_time + (k + 1 - n) * h, length)
                 else:
-                    for do_step, h, transfers in due:
+                    for do_step, n, length, transfers in due:
                         for read, write in transfers:
                             write(read())
-                        do_step(time, h)
-                time = start_time + (k + 1) * self.step
+                        do_step(start_time + (k + 1 - n) * h, length)
+                time = start_time + (k + 1) * h
                 for observer in observers:
                     observer.observe(k + 1, time)
             return time

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.errors import SimulationError
+from cosim.errors import CosimError, SimulationError
 from cosim.master import Master, Observer
 
 PACKAGES = ("cosim", "fmpy", "numpy", "scipy", "pandas", "casadi", "pymoca", "control", "scikit-learn",
@@ -104,8 +104,11 @@ class Recorder(Observer):
             except SimulationError as found:
                 nan_error = None if error else found
                 error = error or found
-        self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-        self.frame().to_csv(self.csv_path, index=False, float_format="%.10g")
+        try:
+            self.csv_path.parent.mkdir(parents=True, exist_ok=True)
+            self.frame().to_csv(self.csv_path, index=False, float_format="%.10g")
+        except OSError as failure:
+            raise CosimError(f"cannot write {self.csv_path}: {failure.strerror or failure}") from None
         side = dict(self.metadata)
         side.update({
             "csv": self.csv_path.name,
@@ -117,7 +120,11 @@ class Recorder(Observer):
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "versions": package_versions(),
         })
-        self.csv_path.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
+        try:
+            self.csv_path.with_suffix(".json").write_text(json.dumps(side, indent=2) + "\n")
+        except OSError as failure:
+            raise CosimError(f"cannot write {self.csv_path.with_suffix('.json')}: {failure.strerror or failure}") \
+                from None
         if nan_error is not None:
             raise nan_error
 

@@ -77,21 +77,57 @@ def check_no_algebraic_loop(slaves: Mapping[str, Slave], connections: Sequence[C
         raise AlgebraicLoopError("algebraic loop between direct-feedthrough slaves: " + " -> ".join(cycle))
 
 
+def _strongly_connected(nodes: list[str], edges: set[tuple[str, str]]) -> list[list[str]]:
+    """Tarjan's strongly connected components, each in declaration order, sinks first."""
+    successors = {n: [b for a, b in edges if a == n] for n in nodes}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    components: list[list[str]] = []
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        for nxt in successors[node]:
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            component = []
+            while True:
+                member = stack.pop()
+                component.append(member)
+                if member == node:
+                    break
+            components.append(sorted(component, key=nodes.index))
+
+    for node in nodes:
+        if node not in index:
+            visit(node)
+    return components
+
+
 def gauss_seidel_order(slaves: Mapping[str, Slave], connections: Sequence[Connection]) -> list[str]:
-    """Slaves in stepping order: binding connections producer first, the others consumer first where that
-    closes no cycle."""
+    """Slaves in stepping order: binding connections producer first, the others consumer first.
+
+    Preferences are given up only inside a cycle of constraints (a strongly connected component); the
+    components themselves follow every constraint between them.
+    """
     names = list(slaves)
     binding = {(c.source, c.target) for c in connections if c.source != c.target and _binding(slaves, c)}
     preferred = {(c.target, c.source) for c in connections
                  if c.source != c.target and (c.source, c.target) not in binding} - binding
+    constraints = binding | preferred
     order: list[str] = []
-    remaining = set(names)
-    while remaining:
-        def ready(ignore_preferred: bool) -> list[str]:
-            return [n for n in names if n in remaining and not any(
-                (s, n) in binding or (not ignore_preferred and (s, n) in preferred) for s in remaining if s != n)]
+    for component in reversed(_strongly_connected(names, constraints)):  # sources first
+        remaining = list(component)
+        while remaining:
+            def ready(edges: set[tuple[str, str]]) -> list[str]:
+                return [n for n in remaining if not any((s, n) in edges for s in remaining if s != n)]
 
-        candidates = ready(False) or ready(True) or [n for n in names if n in remaining]
-        order.append(candidates[0])
-        remaining.remove(candidates[0])
+            chosen = (ready(constraints) or ready(binding) or remaining)[0]
+            order.append(chosen)
+            remaining.remove(chosen)
     return order

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import fnmatch
 import inspect
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +24,7 @@ import cosim
 from cosim.errors import CosimError, ScenarioError, did_you_mean
 from cosim.manipulators import Change
 from cosim.ordering import AlgebraicLoopError, Connection, check_no_algebraic_loop
-from cosim.slaves.base import Causality, Slave
+from cosim.slaves.base import Causality, Slave, VariableType
 from cosim.slaves.fmu_slave import open_fmu
 from cosim.slaves.python_slave import create_python_slave, registered_types, slave_class
 
@@ -106,8 +107,10 @@ class _Reader:
         value = table.get(name, default)
         if value is None:
             raise self.error(f"{key}.{name}", "is required")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
-            raise self.error(f"{key}.{name}", f"must be {'an integer' if integer else 'a number'}, not {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)) \
+                or not math.isfinite(value):
+            raise self.error(f"{key}.{name}", f"must be {'an integer' if integer else 'a finite number'}, "
+                                              f"not {value!r}")
         return value
 
     def string(self, table: dict, key: str, name: str, default=None, choices: tuple[str, ...] = ()):
@@ -149,6 +152,8 @@ def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus:
             raise CosimError(f"--fmu {item}: expected SLAVE=PATH")
         if name not in slaves_table:
             raise CosimError(f"--fmu {item}: unknown slave '{name}'{did_you_mean(name, slaves_table)}")
+        if not isinstance(slaves_table[name], dict):
+            raise reader.error(f"slaves.{name}", "must be a table")
         if "fmu" not in slaves_table[name]:
             raise CosimError(f"--fmu {item}: slave '{name}' is a Python slave, not an FMU")
         slaves_table[name]["fmu"] = str(Path(path).resolve())
@@ -161,13 +166,18 @@ def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus:
         if name not in slaves_table:
             raise CosimError(f"--set {item}: unknown slave '{name}'{did_you_mean(name, slaves_table)}")
         spec = slaves_table[name]
+        if not isinstance(spec, dict):
+            raise reader.error(f"slaves.{name}", "must be a table")
         value = parse_value(text)
         if "type" in spec and isinstance(spec["type"], str):
             cls = slave_class(spec["type"])
             if variable in list(inspect.signature(cls.__init__).parameters)[2:]:
                 spec.setdefault("parameters", {})[variable] = value
                 continue
-        spec.setdefault("start", {})[variable] = value
+        start = spec.setdefault("start", {})
+        if not isinstance(start, dict):
+            raise reader.error(f"slaves.{name}.start", "must be a table of variable = value")
+        start[variable] = value
 
 
 def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
@@ -189,6 +199,8 @@ def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
         if interface is not None:
             reader.string(spec, key, "interface", choices=INTERFACES)
         tolerance = reader.number(spec, key, "tolerance", 1e-6)
+        if not 0 < tolerance < 1:
+            raise reader.error(f"{key}.tolerance", f"must lie between 0 and 1, not {tolerance}")
         if "parameters" in spec:
             raise reader.error(f"{key}.parameters", "FMU parameters are given as start values: "
                                                     f"[{key}.start]")
@@ -224,8 +236,11 @@ def _start_values(reader: _Reader, name: str, spec: dict, slave: Slave) -> dict[
                                                     f"'{variable}'{did_you_mean(variable, slave.variables)}")
         if slave.variables[variable].causality is Causality.OUTPUT:
             raise reader.error(f"{key}.{variable}", "an output cannot be given a start value")
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise reader.error(f"{key}.{variable}", f"must be a number, not {value!r}")
+        is_boolean = slave.variables[variable].type is VariableType.BOOLEAN
+        if (isinstance(value, bool) and not is_boolean) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise reader.error(f"{key}.{variable}", f"must be {'true, false or ' if is_boolean else ''}a finite "
+                                                    f"number, not {value!r}")
         values[variable] = float(value)
     return values
 
@@ -257,8 +272,8 @@ def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connec
     return connections
 
 
-def _changes(reader: _Reader, data, slaves: dict[str, Slave], start: float, stop: float,
-             warnings: list[str]) -> list[Change]:
+def _changes(reader: _Reader, data, slaves: dict[str, Slave], driven: set[tuple[str, str]], start: float,
+             stop: float, warnings: list[str]) -> list[Change]:
     if not isinstance(data, list):
         raise reader.error("changes", "must be an array of tables: [[changes]] time = ..., set = ..., value = ...")
     changes = []
@@ -275,6 +290,9 @@ def _changes(reader: _Reader, data, slaves: dict[str, Slave], start: float, stop
         slave, variable = _variable_ref(reader, f"{key}.set", entry.get("set"), slaves)
         if slaves[slave].variables[variable].causality is Causality.OUTPUT:
             raise reader.error(f"{key}.set", f"'{entry['set']}' is an output; only inputs and parameters can be set")
+        if (slave, variable) in driven:
+            raise reader.error(f"{key}.set", f"'{entry['set']}' is driven by a connection, which would overwrite "
+                                             f"the change")
         changes.append(Change(time, slave, variable, value))
     return changes
 
@@ -327,8 +345,12 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
     step = float(reader.number(simulation, "simulation", "step"))
     if step <= 0:
         raise reader.error("simulation.step", f"must be positive, not {step}")
-    if stop <= start:
-        raise reader.error("simulation.stop", f"the stop time {stop} must be after the start time {start}")
+    stop_key = "--stop-time" if stop_time is not None else "simulation.stop"
+    if not math.isfinite(stop) or stop <= start:
+        raise reader.error(stop_key, f"the stop time {stop} must be finite and after the start time {start}")
+    steps = round((stop - start) / step)
+    if abs(steps * step - (stop - start)) > 1e-9 * max(1.0, abs(stop)):
+        raise reader.error(stop_key, f"the run {start:g} .. {stop:g} s is not a whole number of steps of {step:g} s")
     algorithm = reader.string(simulation, "simulation", "algorithm", "gauss-seidel",
                               choices=("gauss-seidel", "jacobi"))
     seeds = {}
@@ -357,7 +379,7 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
     warnings = [f"{path}: input '{n}.{v}' is not connected; it keeps its start value"
                 for n, slave in slaves.items() for v in slave.names(Causality.INPUT)
                 if (n, v) not in driven and v not in start_values[n]]
-    changes = _changes(reader, data.get("changes", []), slaves, start, stop, warnings)
+    changes = _changes(reader, data.get("changes", []), slaves, driven, start, stop, warnings)
     columns, interval_steps, file = _record(reader, data.get("record", {}), slaves, step, path.stem)
     description = data.get("description", "")
     return Scenario(path, text, path.stem, description if isinstance(description, str) else "", start, stop,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from cosim.errors import CosimError
 from cosim.manipulators import ScheduledChanges
 from cosim.master import Master
 from cosim.observers import ProgressBar, Recorder, scenario_metadata
@@ -22,6 +23,12 @@ class RunResult:
 
 def run(scenario: Scenario, out_dir: str | Path = "out", progress: bool = True) -> RunResult:
     """Run a loaded scenario; write CSV + JSON side file into `out_dir` (also when the run fails)."""
+    out_dir = Path(out_dir)
+    try:  # fail before the run, not after it
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / scenario.record_file).parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CosimError(f"cannot write results into {out_dir}: {error.strerror or error}") from None
     master = Master(scenario.slaves, scenario.connections, scenario.step, scenario.algorithm,
                     scenario.step_multiples)
     metadata = scenario_metadata(scenario.path, scenario.text, scenario.seeds)

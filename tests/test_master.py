@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim.errors import CosimError
 from cosim.master import Master, Observer
 from cosim.ordering import AlgebraicLoopError, Connection, find_algebraic_loop, gauss_seidel_order
 from cosim.slaves.base import Causality
@@ -75,6 +76,14 @@ def test_in_a_feedback_loop_the_slave_without_feedthrough_steps_first():
     assert gauss_seidel_order(slaves, loop) == ["plant", "gain"]
 
 
+def test_a_cycle_gives_up_only_its_own_preferences():
+    """X and Y feed each other (no feedthrough): only that cycle is broken; W -> X still holds X first."""
+    slaves = {"w": Integrator("w"), "x": Integrator("x"), "y": Integrator("y")}
+    connections = [Connection("w", "x", "x", "u"), Connection("x", "x", "y", "u"), Connection("y", "x", "x", "u")]
+    order = gauss_seidel_order(slaves, connections)
+    assert order.index("x") < order.index("w")
+
+
 def test_gauss_seidel_passes_fresh_outputs_jacobi_passes_last_steps():
     def run(algorithm):
         ramp, gain = Ramp("ramp"), Gain("gain")
@@ -101,13 +110,29 @@ def test_closed_loop_decays_like_the_discretized_system():
 
 
 def test_multi_rate_slave_steps_every_nth_communication_point():
+    """Its macro step is made when it ends: outputs never run ahead of the master's time."""
     ramp, slow = Ramp("ramp"), Integrator("slow")
     trace = Trace(slow, "x")
     Master({"ramp": ramp, "slow": slow}, [Connection("ramp", "y", "slow", "u")], 0.1,
            step_multiples={"slow": 4}).run(0.0, 1.2, observers=[trace])
     assert slow.steps == 3
     values = [v for _, v in trace.rows]
-    assert values[1] == values[2] == values[3] == values[4] != values[5]  # held between its steps
+    assert values[0] == values[3] == 0.0 != values[4] == values[7] != values[8] == values[11] != values[12]
+
+
+def test_the_last_macro_step_ends_at_the_stop_time():
+    class Clock(Integrator):
+        def do_step(self, time, step):
+            self.calls = getattr(self, "calls", []) + [(round(time, 9), round(step, 9))]
+
+    clock = Clock("clock")
+    Master({"clock": clock}, [], 1.0, step_multiples={"clock": 3}).run(0.0, 4.0)
+    assert clock.calls == [(0.0, 3.0), (3.0, 1.0)]
+
+
+def test_a_run_must_be_a_whole_number_of_steps():
+    with pytest.raises(CosimError, match="not a whole number of communication steps"):
+        Master({"r": Ramp("r")}, [], 0.1).run(0.0, 0.25)
 
 
 def test_algebraic_loop_is_reported_with_its_variables():

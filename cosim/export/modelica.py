@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pymoca.parser
 from pymoca import ast as modelica_ast
 from pymoca.backends.casadi import generator as pymoca_generator
@@ -23,17 +24,16 @@ from cosim.errors import ExportError
 # pymoca 0.12 maps "/" to MX.__div__, which Python 3 CasADi no longer has; use true division.
 pymoca_generator.OP_MAP["/"] = "__truediv__"
 
-#: Constructs this exporter cannot translate into a continuous explicit ODE, with what they are.
+#: Constructs this exporter cannot translate into a continuous explicit ODE: a pattern and what it is.
 UNSUPPORTED = {
-    "when": "when-clause (discrete events)",
-    "algorithm": "algorithm section",
-    "reinit": "reinit() (state reinitialisation at an event)",
-    "pre": "pre() (discrete-time variable)",
-    "sample": "sample() (clocked event)",
-    "edge": "edge() (discrete-time variable)",
-    "change": "change() (discrete-time variable)",
-    "delay": "delay() (delay differential equation)",
-    "initial": "initial equation or initial() (custom initialisation)",
+    r"\bwhen\b": "when-clause (discrete events)",
+    r"\balgorithm\b": "algorithm section",
+    r"\binitial\s+equation\b": "initial equation (custom initialisation)",
+    r"\btime\b": "the built-in variable time (explicit time dependence)",
+    **{rf"\b{name}\s*\(": f"{name}() ({what})" for name, what in (
+        ("reinit", "state reinitialisation at an event"), ("pre", "discrete-time variable"),
+        ("sample", "clocked event"), ("edge", "discrete-time variable"), ("change", "discrete-time variable"),
+        ("delay", "delay differential equation"), ("initial", "initialisation event"))},
 }
 
 
@@ -93,17 +93,20 @@ def check_supported(source: str, path: Path) -> None:
     """Raise ExportError naming the first unsupported construct and its line."""
     code = _strip_comments_and_strings(source)
     for number, line in enumerate(code.splitlines(), start=1):
-        for keyword, what in UNSUPPORTED.items():
-            if re.search(rf"\b{keyword}\b", line):
+        for pattern, what in UNSUPPORTED.items():
+            if re.search(pattern, line):
                 raise ExportError(f"{path}:{number}: unsupported Modelica construct: {what}")
 
 
 def _number(value: object, what: str) -> float:
     """A numeric value of pymoca's metadata, or an ExportError saying what is not numeric."""
     try:
-        return float(ca.DM(value))
+        number = float(ca.DM(value))
     except (NotImplementedError, RuntimeError, TypeError, ValueError):
         raise ExportError(f"{what} is not a numeric constant: {value}") from None
+    if not np.isfinite(number):
+        raise ExportError(f"{what} has no value")
+    return number
 
 
 def _descriptions(tree: modelica_ast.Tree, model_name: str) -> tuple[str, dict[str, str]]:

@@ -28,18 +28,16 @@ from cosim.errors import CosimError, SimulationError
 from cosim.slaves.base import Causality, Reader, Slave, VariableInfo, VariableType, Writer
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
-_TYPES_2 = {"Real": VariableType.REAL, "Integer": VariableType.INTEGER, "Enumeration": VariableType.INTEGER,
-            "Boolean": VariableType.BOOLEAN}
-_TYPES_3 = {"Float64": VariableType.REAL, "Int32": VariableType.INTEGER, "Enumeration": VariableType.INTEGER,
-            "Boolean": VariableType.BOOLEAN}
-#: per FMI major version and type: C getter, C setter, C value type
+#: per FMI major version and FMI type: the connection type, the C getter and setter, the C value type
 _ACCESS = {
-    2: {VariableType.REAL: ("fmi2GetReal", "fmi2SetReal", ctypes.c_double),
-        VariableType.INTEGER: ("fmi2GetInteger", "fmi2SetInteger", ctypes.c_int),
-        VariableType.BOOLEAN: ("fmi2GetBoolean", "fmi2SetBoolean", ctypes.c_int)},
-    3: {VariableType.REAL: ("fmi3GetFloat64", "fmi3SetFloat64", ctypes.c_double),
-        VariableType.INTEGER: ("fmi3GetInt32", "fmi3SetInt32", ctypes.c_int32),
-        VariableType.BOOLEAN: ("fmi3GetBoolean", "fmi3SetBoolean", ctypes.c_bool)},
+    2: {"Real": (VariableType.REAL, "fmi2GetReal", "fmi2SetReal", ctypes.c_double),
+        "Integer": (VariableType.INTEGER, "fmi2GetInteger", "fmi2SetInteger", ctypes.c_int),
+        "Enumeration": (VariableType.INTEGER, "fmi2GetInteger", "fmi2SetInteger", ctypes.c_int),
+        "Boolean": (VariableType.BOOLEAN, "fmi2GetBoolean", "fmi2SetBoolean", ctypes.c_int)},
+    3: {"Float64": (VariableType.REAL, "fmi3GetFloat64", "fmi3SetFloat64", ctypes.c_double),
+        "Int32": (VariableType.INTEGER, "fmi3GetInt32", "fmi3SetInt32", ctypes.c_int32),
+        "Enumeration": (VariableType.INTEGER, "fmi3GetInt64", "fmi3SetInt64", ctypes.c_int64),
+        "Boolean": (VariableType.BOOLEAN, "fmi3GetBoolean", "fmi3SetBoolean", ctypes.c_bool)},
 }
 
 
@@ -71,8 +69,7 @@ def fmu_kind(description, interface: str | None = None) -> str:
 
 def declared_variables(description) -> dict[str, VariableInfo]:
     """The FMU's scalar variables of connectable types, with each output's direct input dependencies."""
-    major = int(description.fmiVersion[0])
-    types = _TYPES_2 if major == 2 else _TYPES_3
+    access = _ACCESS[int(description.fmiVersion[0])]
     dependencies = {}
     for unknown in description.outputs:
         if unknown.dependencies is not None:
@@ -80,13 +77,13 @@ def declared_variables(description) -> dict[str, VariableInfo]:
                 v.name for v in unknown.dependencies if v.causality == "input")
     variables = {}
     for v in description.modelVariables:
-        if v.type not in types or v.causality == "independent":
+        if v.type not in access or v.causality == "independent":
             continue
         causality = Causality(v.causality) if v.causality in ("input", "output", "parameter") else Causality.LOCAL
         start = None
         if v.start is not None:
             start = float(v.start in ("true", True)) if v.type == "Boolean" else float(v.start)
-        variables[v.name] = VariableInfo(v.name, causality, types[v.type], v.unit or "", start,
+        variables[v.name] = VariableInfo(v.name, causality, access[v.type][0], v.unit or "", start,
                                          v.description or "", dependencies.get(v.name))
     return variables
 
@@ -114,6 +111,8 @@ class FmuSlave(Slave):
         self.tolerance = tolerance
         self.variables = declared_variables(description)
         self._vr = {v.name: v.valueReference for v in description.modelVariables}
+        self._fmi_type = {v.name: v.type for v in description.modelVariables}
+        self._write_caches: list[list] = []  # what ME writers last wrote, forgotten on restore
         self._messages: deque[str] = deque(maxlen=5)
         self._unzipdir: str | None = None
         self.fmu = None
@@ -145,11 +144,10 @@ class FmuSlave(Slave):
     def _batches(self, names: Sequence[str], setter: bool) -> list[_Batch]:
         """One C call per variable type among `names`, with its value references and buffer prepared."""
         batches = []
-        for vtype in VariableType:
-            positions = [i for i, n in enumerate(names) if self.variable(n).type is vtype]
+        for fmi_type, (_, get_name, set_name, ctype) in _ACCESS[self.major].items():
+            positions = [i for i, n in enumerate(names) if self.variable(n) and self._fmi_type[n] == fmi_type]
             if not positions:
                 continue
-            get_name, set_name, ctype = _ACCESS[self.major][vtype]
             label = set_name if setter else get_name
             n = len(positions)
             vrs = (ctypes.c_uint32 * n)(*[self._vr[names[i]] for i in positions])
@@ -320,7 +318,16 @@ class ModelExchangeFmu(FmuSlave):
         self._update_discrete_states()
         self._call("enterContinuousTimeMode")
         fmu, is_fmi3 = self.fmu, self.major == 3
-        self.solver = _Solver(
+        try:
+            self.solver = self._solver(fmu, is_fmi3)
+        except Exception as error:  # fmpy raises a plain Exception when a CVode call fails
+            raise SimulationError(f"FMU '{self.name}': CVode could not be set up: {error}") from None
+        self.time = self.start_time
+        self._discontinuity = False
+        self._needs_completed_step = bool(self.description.modelExchange.needsCompletedIntegratorStep)
+
+    def _solver(self, fmu, is_fmi3: bool) -> CVodeSolver:
+        return _Solver(
             nx=self.description.numberOfContinuousStates, nz=self.description.numberOfEventIndicators,
             get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
             get_dx=fmu.getContinuousStateDerivatives if is_fmi3 else fmu.getDerivatives,
@@ -328,9 +335,6 @@ class ModelExchangeFmu(FmuSlave):
             set_time=fmu.setTime, input=_NoInput, startTime=self.start_time,
             maxStep=(self.stop_time - self.start_time) / 50.0,
             relativeTolerance=self.tolerance or 1e-5)
-        self.time = self.start_time
-        self._discontinuity = False
-        self._needs_completed_step = bool(self.description.modelExchange.needsCompletedIntegratorStep)
 
     def _update_discrete_states(self) -> None:
         """Event iteration; remembers the next time event."""
@@ -355,6 +359,7 @@ class ModelExchangeFmu(FmuSlave):
         """Inputs and tunable parameters: a change is a discontinuity (an event for parameters)."""
         write = super().writer(names)
         last: list[float] = []
+        self._write_caches.append(last)
         tunable = any(self.variable(n).causality is not Causality.INPUT for n in names)
 
         def write_if_changed(values: np.ndarray) -> None:
@@ -408,6 +413,8 @@ class ModelExchangeFmu(FmuSlave):
     def restore_state(self, state: object) -> None:
         fmu_state, self.time = state
         super().restore_state(fmu_state)
+        for cache in self._write_caches:  # the FMU holds the saved inputs again
+            cache.clear()
         self._discontinuity = True
 
 

@@ -42,7 +42,11 @@ class ArxIdentification(PythonSlave):
             raise CosimError(f"slave '{name}': {error}") from None
         if dead_zone is not None and (len(dead_zone) != 2 or dead_zone[0] > dead_zone[1]):
             raise CosimError(f"slave '{name}': dead_zone must be [low, high]")
-        self.u_offset, self.y_offset = float(u_offset), y_offset
+        if int(window) < 2 * self.order.lags + 2 or int(validate_every) < 1:
+            raise CosimError(f"slave '{name}': window must hold at least {2 * self.order.lags + 2} samples and "
+                             f"validate_every must be at least 1")
+        self.u_offset = float(u_offset)
+        self.y_offset = None if y_offset is None else float(y_offset)
         self.dead_zone = None if dead_zone is None else (float(dead_zone[0]), float(dead_zone[1]))
         self.window, self.validate_every = int(window), int(validate_every)
         self._u_in = self.declare("u", Causality.INPUT, description="Plant input (DAC code)")

@@ -55,7 +55,7 @@ def create_python_slave(type_name: str, name: str, parameters: dict) -> PythonSl
             raise CosimError(f"slave type '{type_name}' has no parameter '{key}'{did_you_mean(key, accepted)}")
     try:
         return cls(name, **parameters)
-    except TypeError as error:
+    except (TypeError, ValueError, ArithmeticError) as error:  # a parameter of the wrong type or range
         raise CosimError(f"slave '{name}' ({type_name}): {error}") from None
 
 

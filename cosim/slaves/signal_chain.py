@@ -37,8 +37,11 @@ class Dac(PythonSlave):
 
     def __init__(self, name: str, v_max: float = 12.0, dead_zone: list[float] = (100, 155), bits: int = 8):
         super().__init__(name)
-        if len(dead_zone) != 2 or not 0 < dead_zone[0] <= dead_zone[1] < 2 ** bits - 2:
-            raise CosimError(f"slave '{name}': dead_zone must be [low, high] inside the code range")
+        if len(dead_zone) != 2 or not 1 < dead_zone[0] <= dead_zone[1] < 2 ** bits - 2:
+            raise CosimError(f"slave '{name}': dead_zone must be [low, high] with 1 < low <= high < "
+                             f"{2 ** bits - 2}")
+        if not float(v_max) > 0:
+            raise CosimError(f"slave '{name}': v_max must be positive")
         self.v_max, self.dead_zone, self.bits = float(v_max), (float(dead_zone[0]), float(dead_zone[1])), bits
         self.code = self.declare("code", Causality.INPUT, start=(2 ** bits - 1) / 2, description="DAC code")
         self.va = self.declare("va", Causality.OUTPUT, unit="V", description="Armature voltage",
@@ -57,6 +60,8 @@ class Adc(PythonSlave):
 
     def __init__(self, name: str, v_ref: float = 5.0, bits: int = 8, noise_std: float = 0.0, seed: int = 0):
         super().__init__(name)
+        if not float(v_ref) > 0 or not 1 <= int(bits) <= 24 or not float(noise_std) >= 0:
+            raise CosimError(f"slave '{name}': needs v_ref > 0, 1 <= bits <= 24 and noise_std >= 0")
         self.scale = (2 ** bits - 1) / float(v_ref)
         self.top = 2 ** bits - 1
         self.noise_std = float(noise_std)

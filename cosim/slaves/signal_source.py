@@ -29,6 +29,8 @@ class Prbs:
                 set(self.REQUIRED) - set(spec):
             raise CosimError(f"signal '{name}': prbs needs {', '.join(self.REQUIRED)} and may have "
                              f"{', '.join(self.OPTIONAL)}; got {spec!r}")
+        if not 2 <= int(spec["nbits"]) <= 20 or not float(spec["bit_time"]) > 0:
+            raise CosimError(f"signal '{name}': prbs needs 2 <= nbits <= 20 and bit_time > 0")
         sequence = max_len_seq(int(spec["nbits"]))[0]
         low, high = float(spec["low"]), float(spec["high"])
         self.levels = [high if bit else low for bit in np.concatenate([sequence, 1 - sequence])]

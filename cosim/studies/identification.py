@@ -91,7 +91,7 @@ def _reconvergence(frame, name, slave, u, y, change_time, step) -> Reconvergence
     gains = [least_squares(u[part], y[part], slave.order)[0].integrator_gain() for part in (before, after)]
     online = pd.Series(_integrator_gains(frame, name, slave.order)).rolling(
         max(1, round(SMOOTHING_S / step)), min_periods=1).median().to_numpy()
-    steady = before & (time > change_time / 2)
+    steady = before & (time > (time[0] + change_time) / 2)
     tolerance = 3.0 * float(np.std(online[steady] / gains[0] - 1.0))
     inside = np.abs(online - gains[1]) <= tolerance * abs(gains[1])
     indices = np.flatnonzero(after)
@@ -109,6 +109,9 @@ def identify(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     """Run the scenario and write the study's tables, plots and report into `out_dir`."""
     scenario = load_scenario(name, sets=sets)
     ident_name, slave, u_column, y_column = _identification_slave(scenario)
+    if scenario.record_interval_steps != 1:
+        raise CosimError(f"{scenario.path}: record.interval must be the step ({scenario.step:g} s) for "
+                         f"identification: the analysis needs every sample")
     for column in (u_column, y_column):
         if column not in scenario.record_columns:
             scenario.record_columns.append(column)
@@ -117,8 +120,13 @@ def identify(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     u = slave.plant_input(frame[u_column].to_numpy())
     y = frame[y_column].to_numpy()
     y = y - (slave.y_offset if slave.y_offset is not None else y[0])
-    change = scenario.changes[0] if scenario.changes else None
+    changes = [c for c in scenario.changes if c.time < scenario.stop]
+    change = changes[0] if changes else None
     healthy = frame["time"].to_numpy() <= (change.time if change else np.inf)
+    minimum = 200  # samples on each side, for 8 orders of up to 16 parameters
+    if healthy.sum() < minimum or (change and (~healthy).sum() < minimum):
+        where = f"before or after the change at t = {change.time:g} s" if change else "in the run"
+        raise CosimError(f"{scenario.path}: fewer than {minimum} samples {where} for the analysis")
     u_healthy, y_healthy = u[healthy], y[healthy]
     scan = scan_orders(u_healthy, y_healthy, d=slave.order.d)
     window = min(slave.window, len(y_healthy))

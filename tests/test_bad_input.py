@@ -1,0 +1,53 @@
+"""Inputs that once escaped as tracebacks: each must now be one line on stderr and a non-zero exit code."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import ROOT
+from test_cli import assert_one_line_error, cosim
+
+OPEN_LOOP = (ROOT / "scenarios" / "open-loop.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
+IDENTIFICATION = (ROOT / "scenarios" / "identification.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (OPEN_LOOP.replace("step = 0.005", "step = nan"), "simulation.step: must be a finite number"),
+    (OPEN_LOOP.replace("stop = 10.0", "stop = inf"), "simulation.stop: must be a finite number"),
+    (OPEN_LOOP.replace("stop = 10.0", "stop = 10.0025"), "not a whole number of steps"),
+    (OPEN_LOOP.replace("tolerance = 1e-6", "tolerance = -1.0"), "slaves.plant.tolerance: must lie between"),
+    (OPEN_LOOP.replace("interval = 0.005", "interval = inf"), "record.interval: must be a finite number"),
+    (IDENTIFICATION.replace("v_ref = 5.0", "v_ref = 0"), "needs v_ref > 0"),
+    (IDENTIFICATION.replace("nbits = 5", "nbits = 0"), "prbs needs 2 <= nbits"),
+    (IDENTIFICATION.replace("v_max = 12.0", 'v_max = "abc"'), "slave 'dac'"),
+    (IDENTIFICATION.replace("validate_every = 200", "validate_every = 0"), "validate_every must be at least 1"),
+    (IDENTIFICATION.replace('set = "plant.Bl"', 'set = "plant.va"'), "is driven by a connection"),
+])
+def test_bad_scenario_values(tmp_path, text, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert_one_line_error(cosim("run", path, "--out", tmp_path, "--no-progress"), fragment)
+
+
+def test_overrides_on_a_slave_that_is_not_a_table(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(OPEN_LOOP.replace("[slaves.source]", "[slaves]\nsrc = 3\n\n[slaves.source]"))
+    assert_one_line_error(cosim("run", path, "--set", "src.x=1"), "slaves.src: must be a table")
+
+
+def test_unwritable_output_and_unreadable_comparison(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert_one_line_error(cosim("run", "open-loop", "--out", blocker / "sub", "--no-progress"),
+                          "cannot write results into")
+    reference = ROOT / "tests" / "reference" / "open-loop.csv"
+    assert_one_line_error(cosim("compare", reference, tmp_path), "cannot read")
+    text = tmp_path / "text.csv"
+    text.write_text("time,a\n0,x\n1,y\n")
+    assert_one_line_error(cosim("compare", text, reference), "column 'a' is not numeric")
+
+
+def test_identify_refuses_a_change_at_the_start(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(IDENTIFICATION.replace("time = 60.0", "time = 0.0"))
+    assert_one_line_error(cosim("identify", path, "--out", tmp_path, "--no-progress"), "fewer than 200 samples")
