@@ -111,6 +111,13 @@ def _build_fmu(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(command: argparse.ArgumentParser) -> None:
+    """The options every command that runs a scenario shares."""
+    command.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
+                         help="override a start value or parameter (repeatable), e.g. --set plant.Bl=0.8")
+    command.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(
         prog="cosim", description="FMI co-simulation of the anode voltage regulator: run scenarios written as "
@@ -124,12 +131,10 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", metavar="SCENARIO")
     run.add_argument("--stop-time", type=float, metavar="T", help="stop at T seconds instead of the file's stop")
     run.add_argument("--out", default="out", metavar="DIR", help="where to write results (default: ./out)")
-    run.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
-                     help="override a start value or parameter (repeatable), e.g. --set plant.Bl=0.8")
+    _overrides(run)
     run.add_argument("--fmu", action="append", default=[], metavar="SLAVE=PATH",
                      help="swap the FMU of a slave; its interface is checked against the connections first")
     run.add_argument("--plot", action="store_true", help="also write a PNG plot of the recorded signals")
-    run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(handler=_run)
 
     identify = commands.add_parser(
@@ -140,9 +145,7 @@ def parser() -> argparse.ArgumentParser:
     identify.add_argument("scenario", metavar="SCENARIO")
     identify.add_argument("--out", default="out/identification", metavar="DIR",
                           help="where to write (default: ./out/identification)")
-    identify.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
-                          help="override a start value or parameter (repeatable)")
-    identify.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _overrides(identify)
     identify.set_defaults(handler=_identify)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",

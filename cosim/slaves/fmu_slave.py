@@ -275,25 +275,26 @@ class CoSimulationFmu(FmuSlave):
             raise SimulationError(f"FMU '{self.name}' requested termination at t = {time + step:g}")
 
 
+def _stop_on_error(callback):
+    """A CVode callback that records an exception and returns -1 (CVode stops) instead of letting ctypes
+    print it and carry on."""
+
+    def guarded(solver, *args):
+        try:
+            return callback(solver, *args)
+        except Exception as error:
+            solver.callback_error = error
+            return -1
+
+    return guarded
+
+
 class _Solver(CVodeSolver):
-    """fmpy's CVode wrapper, but an FMU error inside the right-hand side stops CVode instead of being
-    printed by ctypes and ignored."""
+    """fmpy's CVode wrapper, but an FMU error inside the right-hand side or root function stops CVode."""
 
     callback_error: Exception | None = None
-
-    def f(self, t, y, ydot, user_data):
-        try:
-            return super().f(t, y, ydot, user_data)
-        except Exception as error:
-            self.callback_error = error
-            return -1
-
-    def g(self, t, y, gout, user_data):
-        try:
-            return super().g(t, y, gout, user_data)
-        except Exception as error:
-            self.callback_error = error
-            return -1
+    f = _stop_on_error(CVodeSolver.f)
+    g = _stop_on_error(CVodeSolver.g)
 
 
 class _NoInput:

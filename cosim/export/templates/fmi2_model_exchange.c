@@ -183,15 +183,12 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { INSTANCE; m->model.valu
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     INSTANCE;
-    if (nx != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi2Error; }
-    model_set_states(&m->model, x);
-    return fmi2OK;
+    return status(model_set_states(&m->model, x, nx));
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     INSTANCE;
-    if (nx != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi2Error; }
-    return status(model_get_derivatives(&m->model, derivatives));
+    return status(model_get_derivatives(&m->model, derivatives, nx));
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
@@ -202,14 +199,11 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     INSTANCE;
-    if (nx != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi2Error; }
-    model_get_states(&m->model, x);
-    return fmi2OK;
+    return status(model_get_states(&m->model, x, nx));
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
-    size_t i;
     INSTANCE;
-    for (i = 0; i < nx; i++) x_nominal[i] = 1.0;
+    model_get_nominals(x_nominal, nx);
     return fmi2OK;
 }

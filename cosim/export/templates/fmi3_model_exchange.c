@@ -312,16 +312,13 @@ fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { INSTANCE; m->m
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
     INSTANCE;
-    if (nContinuousStates != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi3Error; }
-    model_set_states(&m->model, continuousStates);
-    return fmi3OK;
+    return status(model_set_states(&m->model, continuousStates, nContinuousStates));
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
     INSTANCE;
-    if (nContinuousStates != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi3Error; }
-    return status(model_get_derivatives(&m->model, derivatives));
+    return status(model_get_derivatives(&m->model, derivatives, nContinuousStates));
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
@@ -332,15 +329,12 @@ fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndica
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     INSTANCE;
-    if (nContinuousStates != N_STATES) { log_error(&m->model, "wrong number of states"); return fmi3Error; }
-    model_get_states(&m->model, continuousStates);
-    return fmi3OK;
+    return status(model_get_states(&m->model, continuousStates, nContinuousStates));
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates) {
-    size_t i;
     INSTANCE;
-    for (i = 0; i < nContinuousStates; i++) nominals[i] = 1.0;
+    model_get_nominals(nominals, nContinuousStates);
     return fmi3OK;
 }
 

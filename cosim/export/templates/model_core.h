@@ -109,19 +109,34 @@ static int model_set(Model *m, const unsigned int vr[], size_t n, const double v
     return 0;
 }
 
-static void model_set_states(Model *m, const double states[]) {
+static int model_check_states(Model *m, size_t n) {
+    if (n == N_STATES) return 0;
+    m->log_error(m, "wrong number of states");
+    return -1;
+}
+
+static int model_set_states(Model *m, const double states[], size_t n) {
+    if (model_check_states(m, n)) return -1;
     memcpy(m->values + VR_STATES, states, N_STATES * sizeof(double));
     m->dirty = 1;
+    return 0;
 }
 
-static void model_get_states(Model *m, double states[]) {
+static int model_get_states(Model *m, double states[], size_t n) {
+    if (model_check_states(m, n)) return -1;
     memcpy(states, m->values + VR_STATES, N_STATES * sizeof(double));
+    return 0;
 }
 
-static int model_get_derivatives(Model *m, double derivatives[]) {
-    if (model_evaluate(m)) return -1;
+static int model_get_derivatives(Model *m, double derivatives[], size_t n) {
+    if (model_check_states(m, n) || model_evaluate(m)) return -1;
     memcpy(derivatives, m->values + VR_DERIVATIVES, N_STATES * sizeof(double));
     return 0;
+}
+
+static void model_get_nominals(double nominals[], size_t n) {
+    size_t i;
+    for (i = 0; i < n; i++) nominals[i] = 1.0;
 }
 
 /* FMU states: a copy of all variables, so that a master can roll back. Each returns 0 or -1. */
