@@ -8,6 +8,8 @@ CS path: two FMI 3.0 CS FMUs (fmpy's C template, whose doStep does nothing, so o
 timed) and one connection, the master against a raw loop of fmpy's high-level calls doing the same work.
 Recursive estimators: microseconds per sample of RLS, IVAM, OEFC and OEAC on a 4th-order ARX model
 (8 parameters), and each one's cost relative to RLS.
+Fuzzy control: one Mamdani inference of the FLC, and one adaptation (21 closed-loop predictions of 8 s on
+a 6th-order model, all gammas at once).
 """
 
 from __future__ import annotations
@@ -170,6 +172,19 @@ def estimators(repeat: int, samples: int = 20000) -> dict[str, float]:
     return costs
 
 
+def fuzzy_control(repeat: int) -> tuple[float, float]:
+    from cosim.control.adaptation import Requirement, choose_gamma
+    from cosim.control.fuzzy import FuzzyController
+    from cosim.control.plant_arx import plant_arx
+
+    controller = FuzzyController(60, 195)
+    errors = np.random.default_rng(0).uniform(-100, 100, 5000).tolist()
+    inference = best_of(repeat, lambda: [controller(e) for e in errors]) / len(errors)
+    model = plant_arx(Bl=0.8)
+    adaptation = best_of(repeat, lambda: choose_gamma(model, Requirement(3.4, 4.5, 1.0, 2.0), 60, 195))
+    return inference, adaptation
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5, help="repetitions, best kept (default 5)")
@@ -192,6 +207,10 @@ def main() -> None:
     for name, cost in costs.items():
         goal = "   (goal: RLS well under 50 us)" if name == "RLS" else ""
         print(f"  {name:<5} {cost * 1e6:8.1f} us   {cost / costs['RLS']:5.2f} x RLS{goal}")
+    inference, adaptation = fuzzy_control(args.repeat)
+    print("Fuzzy control:")
+    print(f"  one FLC inference   {inference * 1e6:8.1f} us")
+    print(f"  one adaptation      {adaptation * 1e3:8.1f} ms")
 
 
 if __name__ == "__main__":
