@@ -100,6 +100,22 @@ def _identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _performance(args: argparse.Namespace) -> int:
+    from cosim.studies.performance import evaluate
+
+    started = time.perf_counter()
+    study = evaluate(args.scenario, args.out, args.set, progress=not args.no_progress)
+    for step in study.steps:
+        for figure, (value, limit) in step.violations.items():
+            note = " (during warm-up, not judged)" if not step.judged else ""
+            print(f"violated: step at t = {step.start:g} s to {step.setpoint:g}: {figure} {value:.3g} > {limit:g}"
+                  f"{note}")
+    print(f"{study.scenario.name}: {len(study.steps)} steps, requirement "
+          f"{'met' if study.met else 'VIOLATED'}, Adaptive Space at the end {study.final_as:g}; wrote "
+          f"{', '.join(str(f) for f in study.files)} in {time.perf_counter() - started:.1f} s")
+    return 0 if study.met else EXIT_OUTSIDE_TOLERANCE
+
+
 def _build_fmu(args: argparse.Namespace) -> int:
     from cosim.export.fmu_builder import build_fmu
 
@@ -147,6 +163,17 @@ def parser() -> argparse.ArgumentParser:
                           help="where to write (default: ./out/identification)")
     _overrides(identify)
     identify.set_defaults(handler=_identify)
+
+    performance = commands.add_parser(
+        "performance", help="run a closed-loop scenario and check every setpoint step against the requirement",
+        description="Run a scenario holding a fuzzy-controller slave and measure rise time, settling time, "
+                    "overshoot and steady-state error of every setpoint step against the controller's "
+                    "requirement; write the CSV, a plot and a markdown table. Exits 1 when a step violates it.")
+    performance.add_argument("scenario", metavar="SCENARIO")
+    performance.add_argument("--out", default="out/performance", metavar="DIR",
+                             help="where to write (default: ./out/performance)")
+    _overrides(performance)
+    performance.set_defaults(handler=_performance)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",
                                description="Show an FMU's FMI version, kind and its inputs, outputs and "

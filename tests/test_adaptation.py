@@ -9,9 +9,9 @@ from cosim.control.adaptation import (GAMMAS, Performance, Requirement, adaptive
                                       output_range, performance_of, predict)
 from cosim.control.plant_arx import plant_arx
 
-#: a requirement the healthy plant meets with the nominal range (60, 195) and the plant at its Table 5
-#: fail limit Bl = 1.2 meets only with the full range
-REQUIREMENT = Requirement(rise_time=3.4, settling_time=4.5, overshoot=1.0, steady_state_error=2.0)
+#: a requirement the healthy plant meets with the nominal range (60, 195), and the plant at its Table 5
+#: fail limit Bl = 1.2 only with the full range (the figures are for a predicted step of 100 counts)
+REQUIREMENT = Requirement(rise_time=4.5, settling_time=6.0, overshoot=1.0, steady_state_error=2.0)
 
 
 def test_the_exact_model_integrates_as_the_identified_ones_do():
@@ -38,7 +38,7 @@ def test_more_gamma_acts_faster():
     assert all(np.diff(rise) < 0)
 
 
-@pytest.mark.parametrize("bl, lowest, highest", [(0.4, 0, 0), (0.8, 30, 80), (1.2, 95, 100)])
+@pytest.mark.parametrize("bl, lowest, highest", [(0.4, 0, 0), (0.8, 40, 80), (1.2, 90, 100)])
 def test_gamma_grows_and_as_falls_as_the_load_friction_rises(bl, lowest, highest):
     gamma, predicted = choose_gamma(plant_arx(Bl=bl), REQUIREMENT, 60, 195)
     assert lowest <= gamma <= highest
@@ -61,7 +61,7 @@ def test_output_range_and_adaptive_space_ends():
 def test_requirement_checks():
     met = Performance(1.0, 2.0, 0.5, 1.0)
     assert REQUIREMENT.violations(met) == {} and REQUIREMENT.shortfall(met) == 0.0
-    slow = Performance(6.8, 2.0, 0.5, 1.0)
+    slow = Performance(2 * REQUIREMENT.rise_time, 2.0, 0.5, 1.0)
     assert REQUIREMENT.shortfall(slow) == pytest.approx(1.0)
     with pytest.raises(ValueError):
         Requirement(rise_time=0.0)

@@ -16,10 +16,10 @@ def reference_code(error: float, y1: float, y2: float) -> float:
     centres, widths = DESIGN.bells()
     strengths = [fuzz.gbellmf(np.array([error]), a, DESIGN.slope, c)[0] for c, a in zip(centres, widths)]
     low, high = DESIGN.dead_zone
-    cw_middle, ccw_middle = (y1 + low) / 2, (y2 + high) / 2
-    sets = [fuzz.trimf(CODES, [ccw_middle, y2, y2]), fuzz.trimf(CODES, [high, ccw_middle, ccw_middle]),
-            ((CODES >= low) & (CODES <= high)).astype(float), fuzz.trimf(CODES, [cw_middle, cw_middle, low]),
-            fuzz.trimf(CODES, [y1, y1, cw_middle])]
+    slow_cw, slow_ccw = DESIGN.slow_codes(y1, y2)
+    sets = [fuzz.trimf(CODES, [slow_ccw, y2, y2]), fuzz.trimf(CODES, [high, slow_ccw, slow_ccw]),
+            ((CODES >= low) & (CODES <= high)).astype(float), fuzz.trimf(CODES, [slow_cw, slow_cw, low]),
+            fuzz.trimf(CODES, [y1, y1, slow_cw])]
     aggregate = np.max([np.fmin(s, w) for s, w in zip(sets, strengths)], axis=0)
     return fuzz.defuzz(CODES, aggregate, "mom")
 
@@ -27,7 +27,7 @@ def reference_code(error: float, y1: float, y2: float) -> float:
 def test_agrees_with_scikit_fuzzy_on_random_inputs():
     rng = np.random.default_rng(7)
     errors = rng.uniform(-150, 150, 300)
-    y1, y2 = rng.uniform(1, 90, 300), rng.uniform(165, 254, 300)
+    y1, y2 = rng.uniform(1, 95, 300), rng.uniform(160, 254, 300)
     ours = infer(errors, output_sets(y1, y2, DESIGN), DESIGN)
     theirs = [reference_code(e, a, b) for e, a, b in zip(errors, y1, y2)]
     assert np.allclose(ours, theirs, atol=1e-9)

@@ -9,10 +9,12 @@ centred `far` beyond them, so that over every error an 8-bit ADC can give (|e| <
 Output: a DAC code 0..255. Five rules map NL, NS, Z, PS, PL to counter-clockwise fast, counter-clockwise
 slow, stop, clockwise slow, clockwise fast (a positive error, the output too high, turns the brush back:
 codes below the dead zone). The output sets are linear (Fig. 4b) ramps that rise away from the dead zone:
-with m the middle of [y1, 100), "clockwise slow" rises from 0 at 100 to 1 at m and "clockwise fast" from 0
-at m to 1 at y1; mirrored on (155, y2]; "stop" is 1 on the dead zone 100..155, where the motor does not
-move. A rule fired more strongly thus moves the mean of maximum further from the dead zone: within the
-precise-control zone the rotor turns faster the larger the error. Min implication, max aggregation,
+"clockwise slow" rises from 0 at 100 to 1 at the slow code, a fraction `slow_fraction` of the way from the
+dead zone to y1, and "clockwise fast" from 0 there to 1 at y1; mirrored on (155, y2]; "stop" is 1 on the
+dead zone 100..155, where the motor does not move. A rule fired more strongly thus moves the mean of maximum
+further from the dead zone: within the precise-control zone the rotor turns faster the larger the error.
+The slow codes scale with the range, so that when adaptation widens it for a slower plant, the setpoint is
+still approached at about the same speed. Min implication, max aggregation,
 Middle-of-Maximum defuzzification (the mean of the codes where the aggregate is largest, as scikit-fuzzy's
 'mom'). Every function takes a batch: one error per controller, each controller with its own (y1, y2).
 """
@@ -37,16 +39,21 @@ class FuzzyDesign:
     slope: float = 2.0  # the bells' exponent b
     far: float = 255.0  # the large sets' bells are centred this far beyond x1 and x2
     dead_zone: tuple[float, float] = (100.0, 155.0)
+    slow_fraction: float = 0.25  # where the slow codes lie, from the dead zone (0) to y1 or y2 (1)
 
     def __post_init__(self):
-        if not self.x1 < 0 < self.x2 or self.zero_width <= 0 or self.slope <= 0:
-            raise ValueError("the design needs x1 < 0 < x2, zero_width > 0 and slope > 0")
+        if not self.x1 < 0 < self.x2 or self.zero_width <= 0 or self.slope <= 0 or not 0 < self.slow_fraction < 1:
+            raise ValueError("the design needs x1 < 0 < x2, zero_width > 0, slope > 0 and 0 < slow_fraction < 1")
 
     def bells(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres c and widths a of NL, NS, Z, PS, PL."""
         centres = np.array([self.x1 - self.far, self.x1 / 2, 0.0, self.x2 / 2, self.x2 + self.far])
         widths = np.array([self.far, -self.x1 / 2, self.zero_width, self.x2 / 2, self.far])
         return centres, widths
+
+    def slow_codes(self, y1, y2):
+        low, high = self.dead_zone
+        return low - self.slow_fraction * (low - y1), high + self.slow_fraction * (y2 - high)
 
     def check_range(self, y1, y2) -> None:
         low, high = self.dead_zone
@@ -68,15 +75,17 @@ def output_sets(y1: np.ndarray, y2: np.ndarray, design: FuzzyDesign) -> np.ndarr
     low, high = design.dead_zone
     y1 = np.asarray(y1, float).reshape(-1, 1)
     y2 = np.asarray(y2, float).reshape(-1, 1)
-    cw_middle, ccw_middle = (y1 + low) / 2, (y2 + high) / 2
+    slow_cw, slow_ccw = design.slow_codes(y1, y2)
+
+    shape = (len(y1), len(CODES))
 
     def ramp(zero, one):  # 0 at `zero`, 1 at `one`, linear between, 0 outside
         rising = (CODES - zero) / (one - zero)
-        return np.where((rising >= 0) & (rising <= 1), rising, 0.0)
+        return np.broadcast_to(np.where((rising >= 0) & (rising <= 1), rising, 0.0), shape)
 
-    stop = np.broadcast_to(((CODES >= low) & (CODES <= high)).astype(float), (len(y1), len(CODES)))
-    return np.stack([ramp(ccw_middle, y2), ramp(high, ccw_middle), stop, ramp(low, cw_middle),
-                     ramp(cw_middle, y1)], axis=1)
+    stop = np.broadcast_to(((CODES >= low) & (CODES <= high)).astype(float), shape)
+    return np.stack([ramp(slow_ccw, y2), ramp(high, slow_ccw), stop, ramp(low, slow_cw), ramp(slow_cw, y1)],
+                    axis=1)
 
 
 def infer(errors: np.ndarray, sets: np.ndarray, design: FuzzyDesign) -> np.ndarray:

@@ -10,8 +10,10 @@ ch. 5; Landau & Karimi's toolbox `rls.m`, `vi_maux.m`, `oloe.m`, `xoloe.m`), wri
     gain               F(t) = [F - F Phi psi^T F / (lambda1/lambda2 + psi^T F Phi)] / lambda1(t)   (Eq. 7)
     forgetting         lambda1(t) = lambda0 lambda1(t-1) + 1 - lambda0,  lambda2 = 1
 
-with psi(t-1) = [-y(t-1) .. -y(t-na), u(t-d-1) .. u(t-d-nb)] the measured regressor. The methods differ in
-Phi and nu0:
+with psi(t-1) = [-y(t-1) .. -y(t-na), u(t-d-1) .. u(t-d-nb)] the measured regressor. With `hold_when_idle`
+the adaptation pauses while the input part of the regressor is zero (a controller at rest in the dead zone):
+those samples hold no information on B, and forgetting would wind the gain up (conditional updating).
+The methods differ in Phi and nu0:
 
 - RLS (Eq. 6-8): Phi = psi, nu0 = eps0.
 - IVAM, instrumental variable with auxiliary model: Phi = [-y_iv(t-1) .., u(t-d-1) ..] with the auxiliary
@@ -50,11 +52,12 @@ class RecursiveEstimator(ABC):
     name = ""
 
     def __init__(self, order: ArxOrder, lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0,
-                 dt: float = SAMPLE_TIME):
+                 dt: float = SAMPLE_TIME, hold_when_idle: bool = False):
         if not 0.0 < lambda1 <= 1.0 or not 0.0 < lambda0 <= 1.0:
             raise ValueError("forgetting factors lambda1 and lambda0 must lie in (0, 1]")
         self.order, self.dt, self.f0 = order, dt, f0
         self.lambda1, self.lambda0 = lambda1, lambda0
+        self.hold_when_idle = hold_when_idle
         self.theta = np.zeros(order.n_parameters)
         self.F = f0 * np.eye(order.n_parameters)
         self._y = np.zeros(order.na)  # y(t-1), y(t-2), ...
@@ -64,9 +67,13 @@ class RecursiveEstimator(ABC):
     def _psi(self) -> np.ndarray:
         return np.concatenate([-self._y, self._u[self.order.d:]])
 
+    def _idle(self) -> bool:
+        """No input in the regressor: the sample says nothing about B, and forgetting would wind F up."""
+        return self.hold_when_idle and not np.any(self._u[self.order.d:])
+
     def update(self, u: float, y: float) -> np.ndarray:
         """Take the sample (u(t), y(t)) and return theta(t)."""
-        if self.samples >= self.order.lags:
+        if self.samples >= self.order.lags and not self._idle():
             self._adapt(self._psi(), float(y))
             self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
         self._remember(float(u), float(y))

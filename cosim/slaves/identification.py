@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, SimulationError
 from cosim.identification.arx import ArxOrder
 from cosim.identification.recursive import ESTIMATORS
 from cosim.identification.validation import validate
@@ -31,13 +31,14 @@ class ArxIdentification(PythonSlave):
     def __init__(self, name: str, method: str = "RLS", na: int = 4, nb: int = 4, d: int = 0,
                  lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0, u_offset: float = 127.5,
                  dead_zone: list[float] | None = None, y_offset: float | None = None, window: int = 1000,
-                 validate_every: int = 200, dt: float = 0.005):
+                 validate_every: int = 200, dt: float = 0.005, hold_when_idle: bool = False):
         super().__init__(name)
         if method not in ESTIMATORS:
             raise CosimError(f"slave '{name}': unknown method '{method}' (use {', '.join(ESTIMATORS)})")
         try:
             self.order = ArxOrder(na, nb, d)
-            self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt)
+            self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt,
+                                                hold_when_idle=bool(hold_when_idle))
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
         if dead_zone is not None and (len(dead_zone) != 2 or dead_zone[0] > dead_zone[1]):
@@ -76,6 +77,9 @@ class ArxIdentification(PythonSlave):
             self.y_offset = float(y)
         u, y = float(self.plant_input(u)), y - self.y_offset
         theta = self.estimator.update(u, y)
+        if not np.all(np.isfinite(theta)):
+            raise SimulationError(f"slave '{self.name}': the {self.estimator.name} estimate diverged at "
+                                  f"t = {time + step:g} s")
         self.values[self._theta] = theta
         model = self.estimator.model
         for indices, roots in ((self._poles, model.poles()), (self._zeros, model.zeros())):

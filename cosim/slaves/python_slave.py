@@ -61,6 +61,7 @@ def create_python_slave(type_name: str, name: str, parameters: dict) -> PythonSl
 
 def _load_builtin_slaves() -> None:
     """Import the modules whose slaves register themselves."""
+    import cosim.slaves.fuzzy_controller  # noqa: F401
     import cosim.slaves.identification  # noqa: F401
     import cosim.slaves.signal_chain  # noqa: F401
     import cosim.slaves.signal_source  # noqa: F401
