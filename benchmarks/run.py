@@ -8,8 +8,8 @@ CS path: two FMI 3.0 CS FMUs (fmpy's C template, whose doStep does nothing, so o
 timed) and one connection, the master against a raw loop of fmpy's high-level calls doing the same work.
 Recursive estimators: microseconds per sample of RLS, IVAM, OEFC and OEAC on a 4th-order ARX model
 (8 parameters), and each one's cost relative to RLS.
-Fuzzy control: one Mamdani inference of the FLC, and one adaptation (21 closed-loop predictions of 8 s on
-a 6th-order model, all gammas at once).
+Fuzzy control: one communication step of the fuzzy-controller slave (one Mamdani inference), and one
+adaptation (21 closed-loop predictions of 8 s on the plant's 6th-order model, all gammas at once).
 """
 
 from __future__ import annotations
@@ -174,14 +174,23 @@ def estimators(repeat: int, samples: int = 20000) -> dict[str, float]:
 
 def fuzzy_control(repeat: int) -> tuple[float, float]:
     from cosim.control.adaptation import Requirement, choose_gamma
-    from cosim.control.fuzzy import FuzzyController
     from cosim.control.plant_arx import plant_arx
+    from cosim.slaves.fuzzy_controller import FuzzyControllerSlave
 
-    controller = FuzzyController(60, 195)
-    errors = np.random.default_rng(0).uniform(-100, 100, 5000).tolist()
-    inference = best_of(repeat, lambda: [controller(e) for e in errors]) / len(errors)
+    slave = FuzzyControllerSlave("flc", adaptive=False)
+    slave.setup(0.0, 100.0, {"setpoint": 130.0})
+    slave.start()
+    write = slave.writer(["y"])
+    measured = np.random.default_rng(0).uniform(30, 230, 5000)
+
+    def steps():
+        for k, y in enumerate(measured):
+            write(measured[k:k + 1])
+            slave.do_step(k * 0.005, 0.005)
+
+    inference = best_of(repeat, steps) / len(measured)
     model = plant_arx(Bl=0.8)
-    adaptation = best_of(repeat, lambda: choose_gamma(model, Requirement(3.4, 4.5, 1.0, 2.0), 60, 195))
+    adaptation = best_of(repeat, lambda: choose_gamma(model, Requirement(4.5, 6.0, 1.0, 2.0), 60, 195))
     return inference, adaptation
 
 
@@ -209,7 +218,7 @@ def main() -> None:
         print(f"  {name:<5} {cost * 1e6:8.1f} us   {cost / costs['RLS']:5.2f} x RLS{goal}")
     inference, adaptation = fuzzy_control(args.repeat)
     print("Fuzzy control:")
-    print(f"  one FLC inference   {inference * 1e6:8.1f} us")
+    print(f"  FLC slave, one step {inference * 1e6:8.1f} us")
     print(f"  one adaptation      {adaptation * 1e3:8.1f} ms")
 
 
