@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 CODES = np.arange(256, dtype=float)
-RULES = ("NL", "NS", "Z", "PS", "PL")
 
 
 @dataclass(frozen=True)

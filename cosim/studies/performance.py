@@ -20,7 +20,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 
 from cosim.control.adaptation import Performance, Requirement, performance_of  # noqa: E402
 from cosim.errors import CosimError  # noqa: E402
