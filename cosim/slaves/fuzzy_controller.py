@@ -34,6 +34,8 @@ class FuzzyControllerSlave(PythonSlave):
             self.design.check_range(y1, y2)
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
+        if not float(adapt_every) > 0 or int(median_of) < 1 or not float(horizon) > 0:
+            raise CosimError(f"slave '{name}': adapt_every and horizon must be positive, median_of at least 1")
         self.adaptive, self.nominal = bool(adaptive), (float(y1), float(y2))
         self.adapt_every, self.warmup = float(adapt_every), float(warmup)
         self.prediction_step, self.horizon, self.dt = float(prediction_step), float(horizon), float(dt)
