@@ -9,7 +9,8 @@ import pytest
 from cosim.errors import CosimError
 from cosim.scenario import load_scenario
 from cosim.simulation import run_scenario
-from cosim.slaves.signal_chain import Adc, beyond_dead_zone, driver_voltage
+from cosim.control.motor_driver import beyond_dead_zone, driver_voltage
+from cosim.slaves.signal_chain import Adc
 from cosim.slaves.signal_source import Signal
 from conftest import ROOT
 

@@ -22,6 +22,7 @@ import control
 import numpy as np
 
 from cosim.control.fuzzy import FuzzyDesign, infer, output_sets
+from cosim.control.motor_driver import beyond_dead_zone
 from cosim.identification.arx import ArxModel
 
 #: the gammas the adaptation tries
@@ -99,7 +100,6 @@ def predict(model: ArxModel, gammas: np.ndarray, y1_nominal: float, y2_nominal: 
     samples = int(round(horizon / model.dt))
     y_past, u_past = np.zeros((m, na)), np.zeros((m, nb + d))
     responses = np.zeros((m, samples))
-    low, high = design.dead_zone
     for t in range(samples):
         y = u_past[:, d:] @ model.b - y_past @ model.a
         responses[:, t] = y
@@ -108,7 +108,7 @@ def predict(model: ArxModel, gammas: np.ndarray, y1_nominal: float, y2_nominal: 
             y_past[:, 1:] = y_past[:, :-1]
             y_past[:, 0] = y
         u_past[:, 1:] = u_past[:, :-1]
-        u_past[:, 0] = np.where(code > high, code - high, np.where(code < low, code - low, 0.0))
+        u_past[:, 0] = beyond_dead_zone(code, design.dead_zone)
     time = np.arange(samples) * model.dt
     return [performance_of(time, response, step) for response in responses]
 

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from cosim.control.motor_driver import beyond_dead_zone
 from cosim.errors import CosimError, SimulationError
 from cosim.identification.arx import ArxOrder
 from cosim.identification.recursive import ESTIMATORS
 from cosim.identification.validation import validate
 from cosim.slaves.base import Causality
 from cosim.slaves.python_slave import PythonSlave, register
-from cosim.slaves.signal_chain import beyond_dead_zone
 
 
 def sorted_roots(roots: np.ndarray) -> np.ndarray:
