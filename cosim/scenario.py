@@ -61,6 +61,23 @@ class Scenario:
     warnings: list[str] = field(default_factory=list)
     overrides: dict = field(default_factory=dict)
 
+    def source_of(self, slave: str, input_: str) -> str | None:
+        """The 'source.output' column connected to `slave.input_`, or None."""
+        return next((f"{c.source}.{c.output}" for c in self.connections
+                     if c.target == slave and c.input == input_), None)
+
+    def feeds(self, slave: str, inputs: list[str]) -> list[str]:
+        """The 'source.output' columns connected to `inputs` of `slave`, or a CosimError naming one that is not."""
+        sources = [self.source_of(slave, i) for i in inputs]
+        missing = [i for i, source in zip(inputs, sources) if source is None]
+        if missing:
+            raise CosimError(f"{self.path}: input {', '.join(missing)} of '{slave}' must be connected")
+        return sources
+
+    def record_also(self, columns: list[str]) -> None:
+        """Record these 'slave.variable' columns too (a study needs them whatever [record] says)."""
+        self.record_columns += [c for c in columns if c not in self.record_columns]
+
 
 def resolve_scenario_path(name: str | Path) -> Path:
     """A path as given, or a bare name looked up as scenarios/NAME.toml here and in the project."""

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from cosim.errors import CosimError  # noqa: E402
-from cosim.identification.arx import ArxOrder  # noqa: E402
+from cosim.identification.arx import ArxModel, ArxOrder  # noqa: E402
 from cosim.identification.model_pool import Candidate, run_pool  # noqa: E402
 from cosim.identification.order_selection import OrderScan, least_squares, scan_orders  # noqa: E402
 from cosim.plotting import plot_result  # noqa: E402
@@ -64,19 +64,14 @@ def _identification_slave(scenario: Scenario) -> tuple[str, ArxIdentification, s
     """The identification slave and the 'slave.variable' columns that feed its u and y."""
     for name, slave in scenario.slaves.items():
         if isinstance(slave, ArxIdentification):
-            feeds = {c.input: f"{c.source}.{c.output}" for c in scenario.connections if c.target == name}
-            if {"u", "y"} - set(feeds):
-                raise CosimError(f"{scenario.path}: the inputs u and y of '{name}' must both be connected")
-            return name, slave, feeds["u"], feeds["y"]
+            return (name, slave, *scenario.feeds(name, ["u", "y"]))
     raise CosimError(f"{scenario.path}: the scenario has no arx-identification slave")
 
 
 def _integrator_gains(frame: pd.DataFrame, name: str, order: ArxOrder) -> np.ndarray:
-    a = frame[[f"{name}.a{i}" for i in range(1, order.na + 1)]].to_numpy()
-    b = frame[[f"{name}.b{j}" for j in range(1, order.nb + 1)]].to_numpy()
-    slope = -(a * np.arange(1, order.na + 1)).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return b.sum(axis=1) / slope
+    """ArxModel.integrator_gain of the online estimate at every recorded sample."""
+    columns = [f"{name}.a{i}" for i in range(1, order.na + 1)] + [f"{name}.b{j}" for j in range(1, order.nb + 1)]
+    return np.array([ArxModel.from_theta(theta, order).integrator_gain() for theta in frame[columns].to_numpy()])
 
 
 def _reconvergence(frame, name, slave, u, y, change_time, step) -> Reconvergence:
@@ -112,9 +107,7 @@ def identify(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     if scenario.record_interval_steps != 1:
         raise CosimError(f"{scenario.path}: record.interval must be the step ({scenario.step:g} s) for "
                          f"identification: the analysis needs every sample")
-    for column in (u_column, y_column):
-        if column not in scenario.record_columns:
-            scenario.record_columns.append(column)
+    scenario.record_also([u_column, y_column])
     result = run(scenario, out_dir, progress)
     frame = result.frame
     u = slave.plant_input(frame[u_column].to_numpy())

@@ -52,22 +52,17 @@ class PerformanceStudy:
         return not any(step.violations for step in self.steps if step.judged)
 
 
-def _feeds(scenario: Scenario, name: str) -> dict[str, str]:
-    return {c.input: f"{c.source}.{c.output}" for c in scenario.connections if c.target == name}
-
-
 def _controller(scenario: Scenario) -> tuple[str, FuzzyControllerSlave, str, float, str]:
     """The controller, the analog column behind its measured output with its scale to counts, its setpoint."""
     for name, slave in scenario.slaves.items():
         if isinstance(slave, FuzzyControllerSlave):
-            feeds = _feeds(scenario, name)
-            if {"y", "setpoint"} - set(feeds):
-                raise CosimError(f"{scenario.path}: the inputs y and setpoint of '{name}' must both be connected")
-            measured, scale = feeds["y"], 1.0
+            measured, setpoint = scenario.feeds(name, ["y", "setpoint"])
+            scale = 1.0
             converter = scenario.slaves[measured.split(".", 1)[0]]
-            if isinstance(converter, Adc) and "voltage" in _feeds(scenario, converter.name):
-                measured, scale = _feeds(scenario, converter.name)["voltage"], converter.scale
-            return name, slave, measured, scale, feeds["setpoint"]
+            analog = scenario.source_of(converter.name, "voltage") if isinstance(converter, Adc) else None
+            if analog:
+                measured, scale = analog, converter.scale
+            return name, slave, measured, scale, setpoint
     raise CosimError(f"{scenario.path}: the scenario has no fuzzy-controller slave")
 
 
@@ -95,7 +90,7 @@ def evaluate(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     scenario = load_scenario(name, sets=sets)
     flc_name, flc, y_column, scale, setpoint_column = _controller(scenario)
     needed = [setpoint_column, y_column, f"{flc_name}.code", f"{flc_name}.AS", f"{flc_name}.gamma"]
-    scenario.record_columns += [c for c in needed if c not in scenario.record_columns]
+    scenario.record_also(needed)
     result = run(scenario, out_dir, progress)
     frame = result.frame
     frame["output (counts)"] = frame[y_column] * scale
