@@ -127,8 +127,11 @@ def _build_fmu(args: argparse.Namespace) -> int:
     return 0
 
 
-def _overrides(command: argparse.ArgumentParser) -> None:
-    """The options every command that runs a scenario shares."""
+def _scenario_arguments(command: argparse.ArgumentParser, default_out: str) -> None:
+    """The argument and options every command that runs a scenario shares."""
+    command.add_argument("scenario", metavar="SCENARIO")
+    command.add_argument("--out", default=default_out, metavar="DIR",
+                         help=f"where to write results (default: ./{default_out})")
     command.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
                          help="override a start value or parameter (repeatable), e.g. --set plant.Bl=0.8")
     command.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -144,10 +147,8 @@ def parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run a scenario and write its CSV and JSON side file",
                               description="Run a scenario. SCENARIO is a path to a .toml connection file or a "
                                           "bare name looked up as scenarios/NAME.toml.")
-    run.add_argument("scenario", metavar="SCENARIO")
+    _scenario_arguments(run, "out")
     run.add_argument("--stop-time", type=float, metavar="T", help="stop at T seconds instead of the file's stop")
-    run.add_argument("--out", default="out", metavar="DIR", help="where to write results (default: ./out)")
-    _overrides(run)
     run.add_argument("--fmu", action="append", default=[], metavar="SLAVE=PATH",
                      help="swap the FMU of a slave; its interface is checked against the connections first")
     run.add_argument("--plot", action="store_true", help="also write a PNG plot of the recorded signals")
@@ -158,10 +159,7 @@ def parser() -> argparse.ArgumentParser:
         description="Run a scenario holding an arx-identification slave, then analyse the recorded plant input "
                     "and output: AIC/FPE order scan (the paper's Fig. 8), the model pool of RLS, IVAM, OEFC and "
                     "OEAC with NCC/ZC validation (Table 3), and the re-convergence after a [[changes]] entry.")
-    identify.add_argument("scenario", metavar="SCENARIO")
-    identify.add_argument("--out", default="out/identification", metavar="DIR",
-                          help="where to write (default: ./out/identification)")
-    _overrides(identify)
+    _scenario_arguments(identify, "out/identification")
     identify.set_defaults(handler=_identify)
 
     performance = commands.add_parser(
@@ -169,10 +167,7 @@ def parser() -> argparse.ArgumentParser:
         description="Run a scenario holding a fuzzy-controller slave and measure rise time, settling time, "
                     "overshoot and steady-state error of every setpoint step against the controller's "
                     "requirement; write the CSV, a plot and a markdown table. Exits 1 when a step violates it.")
-    performance.add_argument("scenario", metavar="SCENARIO")
-    performance.add_argument("--out", default="out/performance", metavar="DIR",
-                             help="where to write (default: ./out/performance)")
-    _overrides(performance)
+    _scenario_arguments(performance, "out/performance")
     performance.set_defaults(handler=_performance)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",
