@@ -63,7 +63,7 @@ class ArxIdentification(PythonSlave):
             self.declare(output, Causality.OUTPUT, description=text)
         self._theta, self._poles, self._zeros = self.index(coefficients), self.index(poles), self.index(zeros)
         self._stats = self.index(["ncc", "zc", "bound", "valid"])
-        self._history = np.zeros((0, 2))
+        self._history = np.zeros((self.window, 2))  # a ring of the last `window` samples (u, y)
 
     def plant_input(self, code):
         """The input the model relates to the output: beyond the dead zone, or relative to u_offset."""
@@ -89,7 +89,9 @@ class ArxIdentification(PythonSlave):
                 slots[: len(roots)] = roots
                 self.values[indices[0::2]] = np.abs(slots)
                 self.values[indices[1::2]] = np.angle(slots)
-        self._history = np.vstack([self._history[-(self.window - 1):], [u, y]])
-        if self.estimator.samples % self.validate_every == 0 and len(self._history) >= self.window:
-            check = validate(model, self._history[:, 0], self._history[:, 1])
+        samples = self.estimator.samples
+        self._history[(samples - 1) % self.window] = u, y
+        if samples % self.validate_every == 0 and samples >= self.window:
+            window = np.roll(self._history, -(samples % self.window), axis=0)  # oldest first
+            check = validate(model, window[:, 0], window[:, 1])
             self.values[self._stats] = [check.ncc, check.zc, check.bound, float(check.passed)]
