@@ -108,6 +108,19 @@ class ArxModel:
         slope = -float(np.dot(np.arange(1, len(self.a) + 1), self.a))
         return float(np.sum(self.b)) / slope if slope else float("nan")
 
+    def with_integrator(self) -> ArxModel:
+        """The same model with its pole nearest z = 1 moved onto it.
+
+        For a plant known to integrate (the brush position is the integral of the motor speed), an online
+        estimate puts that pole a hair inside or outside the unit circle; over a closed-loop prediction of
+        seconds the leak or drift it causes swamps the weak actions near the dead zone.
+        """
+        poles = self.poles()
+        if not len(poles):
+            return self
+        poles[np.argmin(np.abs(poles - 1.0))] = 1.0
+        return ArxModel(np.real(np.poly(poles))[1:], self.b.copy(), self.d, self.dt)
+
     def transfer_function(self) -> control.TransferFunction:
         """The model as a python-control discrete transfer function z^-d B / A."""
         numerator, denominator = self._polynomials()
