@@ -127,3 +127,50 @@ def test_forgetting_tracks_a_parameter_change():
         frozen.update(uk, yk)
     assert np.allclose(tracking.theta[4:], changed, rtol=0.05)
     assert not np.allclose(frozen.theta[4:], changed, rtol=0.05)
+
+
+def test_with_integrator_puts_the_pole_nearest_one_on_one():
+    leaky = ArxModel(np.real(np.poly([0.9995, 0.6, 0.3]))[1:], np.array([0.2, 0.1]))
+    poles = sorted(np.abs(leaky.with_integrator().poles()))
+    assert poles == pytest.approx([0.3, 0.6, 1.0], abs=1e-12)
+    assert np.array_equal(leaky.with_integrator().b, leaky.b)
+
+
+def closed_loop_with_an_output_jump(estimator, jump: float = 30.0, n: int = 6000) -> float:
+    """The integrating plant x(t) = 1.5 x(t-1) - 0.5 x(t-2) + 0.3 u(t-1) + 0.1 u(t-2) under a proportional
+    controller; at n/2 the measured output y = x + offset jumps by `jump` (a disturbance the model has no
+    input for, like a grid step) and the controller answers at once, so the jump and the input correlate.
+    Returns the estimated integrator gain shortly after, relative to the true one."""
+    rng = np.random.default_rng(3)
+    x, u = np.zeros(n), np.zeros(n)
+    offset = np.where(np.arange(n) >= n // 2, jump, 0.0)
+    for t in range(2, n):
+        x[t] = 1.5 * x[t - 1] - 0.5 * x[t - 2] + 0.3 * u[t - 1] + 0.1 * u[t - 2]
+        u[t] = -0.2 * (x[t] + offset[t] - 20.0 * np.sign(np.sin(t / 300))) + 0.5 * rng.standard_normal()
+    y = x + offset + 0.05 * rng.standard_normal(n)
+    for k in range(n // 2 + 100):
+        estimator.update(u[k], y[k])
+    return estimator.model.integrator_gain() / ((0.3 + 0.1) / (1 - 0.5))
+
+
+def test_an_outlier_hold_keeps_an_unexplained_jump_out_of_the_estimate():
+    order = ArxOrder(2, 2)
+    undisturbed = closed_loop_with_an_output_jump(RLS(order, lambda1=0.995), jump=0.0)
+    plain = closed_loop_with_an_output_jump(RLS(order, lambda1=0.995))
+    held = closed_loop_with_an_output_jump(RLS(order, lambda1=0.995, outlier=3.0, outlier_hold=20))
+    assert plain < undisturbed - 0.05  # the jump, answered by the input, reads as a smaller gain
+    assert held == pytest.approx(undisturbed, abs=0.01)
+
+
+def test_an_outlier_hold_still_learns_a_plant_that_has_changed():
+    """The input gain doubles: the errors stay large, yet every hold is followed by samples that are taken."""
+    rng = np.random.default_rng(4)
+    u = np.sign(rng.standard_normal(N))
+    y = np.zeros(N)
+    for t in range(4, N):
+        b = B if t < N // 2 else 2 * B
+        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + 0.05 * rng.standard_normal()
+    estimator = RLS(ORDER, lambda1=0.98, outlier=3.0, outlier_hold=40)
+    for uk, yk in zip(u, y):
+        estimator.update(uk, yk)
+    assert np.allclose(estimator.theta[4:], 2 * B, rtol=0.05)

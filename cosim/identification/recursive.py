@@ -52,17 +52,21 @@ class RecursiveEstimator(ABC):
     name = ""
 
     def __init__(self, order: ArxOrder, lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0,
-                 dt: float = SAMPLE_TIME, hold_when_idle: bool = False):
+                 dt: float = SAMPLE_TIME, hold_when_idle: bool = False, outlier: float | None = None,
+                 outlier_hold: int = 40):
         if not 0.0 < lambda1 <= 1.0 or not 0.0 < lambda0 <= 1.0:
             raise ValueError("forgetting factors lambda1 and lambda0 must lie in (0, 1]")
+        if outlier is not None and not outlier > 0 or outlier_hold < 1:
+            raise ValueError("the outlier threshold must be positive and outlier_hold at least 1 sample")
         self.order, self.dt, self.f0 = order, dt, f0
         self.lambda1, self.lambda0 = lambda1, lambda0
-        self.hold_when_idle = hold_when_idle
+        self.hold_when_idle, self.outlier, self.outlier_hold = hold_when_idle, outlier, int(outlier_hold)
         self.theta = np.zeros(order.n_parameters)
         self.F = f0 * np.eye(order.n_parameters)
         self._y = np.zeros(order.na)  # y(t-1), y(t-2), ...
         self._u = np.zeros(order.d + order.nb)  # u(t-1), u(t-2), ...
         self.samples = 0
+        self._since_outlier = 2 * self.outlier_hold  # samples since the last hold began
 
     def _psi(self) -> np.ndarray:
         return np.concatenate([-self._y, self._u[self.order.d:]])
@@ -71,9 +75,25 @@ class RecursiveEstimator(ABC):
         """No input in the regressor: the sample says nothing about B, and forgetting would wind F up."""
         return self.hold_when_idle and not np.any(self._u[self.order.d:])
 
+    def _outlying(self, y: float) -> bool:
+        """Hold the estimate for `outlier_hold` samples from an a-priori error that, normalized by its spread
+        sqrt(1 + psi' F psi), exceeds `outlier`: the output moved for a reason the model has no input for
+        (a grid-voltage step), and the transient would bias theta. Each hold is followed by as many samples
+        that are always taken, so a plant that has really changed is still learnt."""
+        self._since_outlier += 1
+        if self._since_outlier <= self.outlier_hold:
+            return True
+        if self.outlier is None or self._since_outlier <= 2 * self.outlier_hold:
+            return False
+        psi = self._psi()
+        if abs(y - self.theta @ psi) > self.outlier * np.sqrt(1.0 + psi @ self.F @ psi):
+            self._since_outlier = 1
+            return True
+        return False
+
     def update(self, u: float, y: float) -> np.ndarray:
         """Take the sample (u(t), y(t)) and return theta(t)."""
-        if self.samples >= self.order.lags and not self._idle():
+        if self.samples >= self.order.lags and not self._idle() and not self._outlying(float(y)):
             self._adapt(self._psi(), float(y))
             self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
         self._remember(float(u), float(y))

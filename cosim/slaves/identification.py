@@ -31,14 +31,16 @@ class ArxIdentification(PythonSlave):
     def __init__(self, name: str, method: str = "RLS", na: int = 4, nb: int = 4, d: int = 0,
                  lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0, u_offset: float = 127.5,
                  dead_zone: list[float] | None = None, y_offset: float | None = None, window: int = 1000,
-                 validate_every: int = 200, dt: float = 0.005, hold_when_idle: bool = False):
+                 validate_every: int = 200, dt: float = 0.005, hold_when_idle: bool = False,
+                 outlier: float | None = None, outlier_hold: int = 40):
         super().__init__(name)
         if method not in ESTIMATORS:
             raise CosimError(f"slave '{name}': unknown method '{method}' (use {', '.join(ESTIMATORS)})")
         try:
             self.order = ArxOrder(na, nb, d)
             self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt,
-                                                hold_when_idle=bool(hold_when_idle))
+                                                hold_when_idle=bool(hold_when_idle), outlier=outlier,
+                                                outlier_hold=int(outlier_hold))
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
         if dead_zone is not None and (len(dead_zone) != 2 or dead_zone[0] > dead_zone[1]):
