@@ -190,7 +190,7 @@ def fuzzy_control(repeat: int) -> tuple[float, float]:
 
     inference = best_of(repeat, steps) / len(measured)
     model = plant_arx(Bl=0.8)
-    adaptation = best_of(repeat, lambda: choose_gamma(model, Requirement(4.5, 6.0, 1.0, 2.0), 60, 195))
+    adaptation = best_of(repeat, lambda: choose_gamma(model, Requirement(4.5, 6.0, 1.0, 2.0), 99, 156))
     return inference, adaptation
 
 

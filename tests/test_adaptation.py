@@ -9,8 +9,8 @@ from cosim.control.adaptation import (GAMMAS, Performance, Requirement, adaptive
                                       output_range, performance_of, predict)
 from cosim.control.plant_arx import plant_arx
 
-#: a requirement the healthy plant meets with the nominal range (60, 195), and the plant at its Table 5
-#: fail limit Bl = 1.2 only with the full range (the figures are for a predicted step of 100 counts)
+#: a requirement the healthy plant meets with the nominal range (99, 156), next to the dead zone; the
+#: figures are for predicted steps of +-100 counts
 REQUIREMENT = Requirement(rise_time=4.5, settling_time=6.0, overshoot=1.0, steady_state_error=2.0)
 
 
@@ -34,27 +34,33 @@ def test_performance_figures_of_a_first_order_response():
 
 
 def test_more_gamma_acts_faster():
-    rise = [p.rise_time for p in predict(plant_arx(), GAMMAS, 60, 195, 100.0, 8.0)]
-    assert all(np.diff(rise) < 0)
+    rise = [p.rise_time for p in predict(plant_arx(), GAMMAS, 99, 156, 100.0, 8.0)]
+    assert rise[-1] < rise[0] / 2 and all(np.diff(rise) < 0.01)  # within a sample or two
 
 
-@pytest.mark.parametrize("bl, lowest, highest", [(0.4, 0, 0), (0.8, 40, 80), (1.2, 90, 100)])
+def test_a_falling_step_is_judged_too():
+    rising, falling = predict(plant_arx(), np.array([0.0]), 99, 156, 100.0, 8.0) + \
+        predict(plant_arx(), np.array([0.0]), 99, 156, -100.0, 8.0)
+    assert np.isfinite(falling.rise_time) and falling.rise_time < rising.rise_time  # x2 = 13 < |x1| = 26
+
+
+@pytest.mark.parametrize("bl, lowest, highest", [(0.4, 0, 0), (0.8, 5, 15), (1.2, 15, 30), (1.6, 35, 60)])
 def test_gamma_grows_and_as_falls_as_the_load_friction_rises(bl, lowest, highest):
-    gamma, predicted = choose_gamma(plant_arx(Bl=bl), REQUIREMENT, 60, 195)
+    gamma, predicted = choose_gamma(plant_arx(Bl=bl), REQUIREMENT, 99, 156)
     assert lowest <= gamma <= highest
-    assert not REQUIREMENT.violations(predicted)
+    assert len(predicted) == 2 and not any(REQUIREMENT.violations(p) for p in predicted)
     assert adaptive_space(gamma) == round(100 - 0.99 * gamma)
 
 
-def test_beyond_the_fail_limit_no_gamma_suffices_and_the_full_range_is_taken():
-    gamma, predicted = choose_gamma(plant_arx(Bl=1.6), REQUIREMENT, 60, 195)
+def test_when_no_gamma_suffices_the_full_range_is_taken():
+    gamma, predicted = choose_gamma(plant_arx(Bl=3.0), REQUIREMENT, 99, 156)
     assert gamma == 100 and adaptive_space(gamma) == 1
-    assert "rise_time" in REQUIREMENT.violations(predicted)
+    assert "rise_time" in REQUIREMENT.violations(predicted[0])
 
 
 def test_output_range_and_adaptive_space_ends():
-    assert [float(v) for v in output_range(0, 60, 195)] == [60, 195]
-    assert [float(v) for v in output_range(100, 60, 195)] == [1, 254]
+    assert [float(v) for v in output_range(0, 99, 156)] == [99, 156]
+    assert [float(v) for v in output_range(100, 99, 156)] == [1, 254]
     assert adaptive_space(0) == 100 and adaptive_space(100) == 1
 
 

@@ -8,6 +8,7 @@ from conftest import ROOT
 from test_cli import assert_one_line_error, cosim
 
 OPEN_LOOP = (ROOT / "scenarios" / "open-loop.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
+MULTISTEP = (ROOT / "scenarios" / "multistep.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
 IDENTIFICATION = (ROOT / "scenarios" / "identification.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
 
 
@@ -22,6 +23,8 @@ IDENTIFICATION = (ROOT / "scenarios" / "identification.toml").read_text().replac
     (IDENTIFICATION.replace("v_max = 12.0", 'v_max = "abc"'), "slave 'dac'"),
     (IDENTIFICATION.replace("validate_every = 200", "validate_every = 0"), "validate_every must be at least 1"),
     (IDENTIFICATION.replace('set = "plant.Bl"', 'set = "plant.va"'), "is driven by a connection"),
+    (MULTISTEP.replace("outlier = 3.0", "outlier = -3.0"), "outlier threshold must be positive"),
+    (MULTISTEP.replace("horizon = 10.0", "horizon = 10.0\nprediction_steps = []"), "prediction_steps must be"),
 ])
 def test_bad_scenario_values(tmp_path, text, fragment):
     path = tmp_path / "bad.toml"

@@ -2,9 +2,11 @@
 
 As the plant degrades, y1 is lowered and y2 raised by a factor gamma in [0, 100]:
     y1(gamma) = y1_0 - gamma / 100 (y1_0 - 1),    y2(gamma) = y2_0 + gamma / 100 (254 - y2_0)
-so gamma = 100 uses the full code range. gamma is chosen by simulating the closed loop (this FLC on the
+so gamma = 0 keeps the nominal range next to the dead zone and gamma = 100 leaves only the codes 1 and
+254, full speed either way (bang-bang). gamma is chosen by simulating the closed loop (this FLC on the
 currently identified ARX model) for a reference step and comparing the predicted rise time, settling time,
-overshoot and steady-state error m(j) with the required s(j) (python-control's step_info). Eq. (12) asks to
+overshoot and steady-state error m(j) with the required s(j) (python-control's step_info), for reference
+steps in both directions. Eq. (12) asks to
 minimize the distance sum_j s(j) - m(j); we read it as a distance that only a shortfall adds to,
 J(gamma) = sum_j max(0, m(j) / s(j) - 1): the least gamma with J = 0 meets the requirement with the least
 actuation (the least stress on a degrading actuator); when none does, the gamma of least J is taken (the
@@ -75,11 +77,12 @@ def adaptive_space(gamma: float) -> int:
 
 
 def performance_of(time: np.ndarray, response: np.ndarray, target: float) -> Performance:
-    """The four figures of a step response from 0 towards `target`.
+    """The four figures of a step response from 0 towards `target` (of either sign).
 
     Rise time, settling time and overshoot come from python-control's step_info; a response that never
     reaches 90 % of the target has infinite rise and settling times (step_info cannot measure it).
     """
+    response, target = np.sign(target) * np.asarray(response, float), abs(target)  # step_info wants a rise
     tail = response[int(0.9 * len(response)):]
     error = float(abs(np.mean(tail) - target))
     if np.max(response) < 0.9 * target:
@@ -114,14 +117,15 @@ def predict(model: ArxModel, gammas: np.ndarray, y1_nominal: float, y2_nominal: 
 
 
 def choose_gamma(model: ArxModel, requirement: Requirement, y1_nominal: float, y2_nominal: float,
-                 step: float = 100.0, horizon: float = 8.0, design: FuzzyDesign = FuzzyDesign()
-                 ) -> tuple[float, Performance]:
-    """The gamma of Eq. (12) on the grid 0, 5, .., 100, and the performance predicted with it.
+                 steps: tuple[float, ...] = (100.0, -100.0), horizon: float = 8.0,
+                 design: FuzzyDesign = FuzzyDesign()) -> tuple[float, list[Performance]]:
+    """The gamma of Eq. (12) on the grid 0, 5, .., 100, and the performances predicted with it, one per step.
 
-    The reference step defaults to 100 counts, so that the 2 % settling band (2 counts) is wider than the
-    FLC's stop zone around the setpoint.
+    J(gamma) sums the shortfalls over reference steps in both directions: the precise-control zone is
+    asymmetric (x1 = -26, x2 = 13), so a range that suits rising steps may overshoot falling ones. The steps
+    default to 100 counts, so that the 2 % settling band (2 counts) is wider than the FLC's stop zone.
     """
-    predictions = predict(model, GAMMAS, y1_nominal, y2_nominal, step, horizon, design)
-    costs = [requirement.shortfall(p) for p in predictions]
+    predictions = [predict(model, GAMMAS, y1_nominal, y2_nominal, step, horizon, design) for step in steps]
+    costs = [sum(requirement.shortfall(p) for p in per_step) for per_step in zip(*predictions)]
     best = int(np.argmin(costs))  # the first, i.e. the least gamma, among equals
-    return float(GAMMAS[best]), predictions[best]
+    return float(GAMMAS[best]), [per_step[best] for per_step in predictions]

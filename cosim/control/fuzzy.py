@@ -8,13 +8,14 @@ centred `far` beyond them, so that over every error an 8-bit ADC can give (|e| <
 
 Output: a DAC code 0..255. Five rules map NL, NS, Z, PS, PL to counter-clockwise fast, counter-clockwise
 slow, stop, clockwise slow, clockwise fast (a positive error, the output too high, turns the brush back:
-codes below the dead zone). The output sets are linear (Fig. 4b) ramps that rise away from the dead zone:
-"clockwise slow" rises from 0 at 100 to 1 at the slow code, a fraction `slow_fraction` of the way from the
-dead zone to y1, and "clockwise fast" from 0 there to 1 at y1; mirrored on (155, y2]; "stop" is 1 on the
-dead zone 100..155, where the motor does not move. A rule fired more strongly thus moves the mean of maximum
-further from the dead zone: within the precise-control zone the rotor turns faster the larger the error.
-The slow codes scale with the range, so that when adaptation widens it for a slower plant, the setpoint is
-still approached at about the same speed. Min implication, max aggregation,
+codes below the dead zone). As in the paper, the output range is [1, y1) and (y2, 254], with
+1 <= y1 < 100 and 155 < y2 <= 254 next to the dead zone 100..155 (where the motor does not move; "stop" is
+1 there). The output sets are linear (Fig. 4b) ramps that rise away from the dead zone: "clockwise slow"
+from 0 at y1 to 1 at the slow code, a fraction `slow_fraction` of the way from y1 to 1, and "clockwise
+fast" from 0 there to 1 at code 1; mirrored on (y2, 254]. The fastest codes are fixed; what adaptation
+moves is y1 and y2: lowering y1 (raising y2) makes the precise-control actions stronger, for a plant that
+has become slower, and leaves less Adaptive Space. A rule fired more strongly moves the mean of maximum
+further from the dead zone. Min implication, max aggregation,
 Middle-of-Maximum defuzzification (the mean of the codes where the aggregate is largest, as scikit-fuzzy's
 'mom'). Every function takes a batch: one error per controller, each controller with its own (y1, y2).
 """
@@ -30,7 +31,8 @@ CODES = np.arange(256, dtype=float)
 
 @dataclass(frozen=True)
 class FuzzyDesign:
-    """The sets' geometry; y1 and y2 (the ends of the output range) are what adaptation moves."""
+    """The sets' geometry; y1 and y2 (the ends of the output range next to the dead zone) are what
+    adaptation moves."""
 
     x1: float = -26.0
     x2: float = 13.0
@@ -38,7 +40,7 @@ class FuzzyDesign:
     slope: float = 2.0  # the bells' exponent b
     far: float = 255.0  # the large sets' bells are centred this far beyond x1 and x2
     dead_zone: tuple[float, float] = (100.0, 155.0)
-    slow_fraction: float = 0.25  # where the slow codes lie, from the dead zone (0) to y1 or y2 (1)
+    slow_fraction: float = 0.05  # where the slow codes lie, from y1 or y2 (0) to code 1 or 254 (1)
 
     def __post_init__(self):
         if not self.x1 < 0 < self.x2 or self.zero_width <= 0 or self.slope <= 0 or not 0 < self.slow_fraction < 1:
@@ -51,8 +53,7 @@ class FuzzyDesign:
         return centres, widths
 
     def slow_codes(self, y1, y2):
-        low, high = self.dead_zone
-        return low - self.slow_fraction * (low - y1), high + self.slow_fraction * (y2 - high)
+        return y1 - self.slow_fraction * (y1 - 1), y2 + self.slow_fraction * (254 - y2)
 
     def check_range(self, y1, y2) -> None:
         low, high = self.dead_zone
@@ -78,12 +79,13 @@ def output_sets(y1: np.ndarray, y2: np.ndarray, design: FuzzyDesign) -> np.ndarr
 
     shape = (len(y1), len(CODES))
 
-    def ramp(zero, one):  # 0 at `zero`, 1 at `one`, linear between, 0 outside
-        rising = (CODES - zero) / (one - zero)
+    def ramp(zero, one):  # 0 at `zero`, 1 at `one`, linear between, 0 outside; a spike where they meet
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rising = np.where(zero == one, (CODES == one).astype(float), (CODES - zero) / (one - zero))
         return np.broadcast_to(np.where((rising >= 0) & (rising <= 1), rising, 0.0), shape)
 
     stop = np.broadcast_to(((CODES >= low) & (CODES <= high)).astype(float), shape)
-    return np.stack([ramp(slow_ccw, y2), ramp(high, slow_ccw), stop, ramp(low, slow_cw), ramp(slow_cw, y1)],
+    return np.stack([ramp(slow_ccw, 254.0), ramp(y2, slow_ccw), stop, ramp(y1, slow_cw), ramp(slow_cw, 1.0)],
                     axis=1)
 
 

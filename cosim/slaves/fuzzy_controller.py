@@ -5,7 +5,8 @@ from an arx-identification slave whose input is the code's distance from the dea
 controller ignores them, so the same scenario runs both ways).
 Outputs: `code` (DAC code, direct feedthrough from y and setpoint), `gamma`, `AS` (Adaptive Space), `y1`, `y2`.
 An adaptive controller re-chooses gamma every `adapt_every` seconds after `warmup`, when the model is usable
-(finite, with a positive integrator gain), and applies the median of its last `median_of` choices: a model
+(finite, with a positive integrator gain; its pole nearest 1 is put on 1, as the plant integrates), and
+applies the median of its last `median_of` choices: a model
 identified online in closed loop is noisy, and a degradation is slow.
 """
 
@@ -23,9 +24,10 @@ from cosim.slaves.python_slave import PythonSlave, register
 
 @register("fuzzy-controller")
 class FuzzyControllerSlave(PythonSlave):
-    def __init__(self, name: str, adaptive: bool = True, y1: float = 60.0, y2: float = 195.0,
+    def __init__(self, name: str, adaptive: bool = True, y1: float = 99.0, y2: float = 156.0,
                  requirement: dict | None = None, adapt_every: float = 2.0, warmup: float = 5.0, na: int = 4,
-                 nb: int = 4, prediction_step: float = 100.0, horizon: float = 8.0, median_of: int = 5,
+                 nb: int = 4, prediction_steps: tuple[float, ...] = (100.0, -100.0), horizon: float = 8.0,
+                 median_of: int = 5,
                  dt: float = 0.005):
         super().__init__(name)
         self.design = FuzzyDesign()
@@ -36,9 +38,12 @@ class FuzzyControllerSlave(PythonSlave):
             raise CosimError(f"slave '{name}': {error}") from None
         if not float(adapt_every) > 0 or int(median_of) < 1 or not float(horizon) > 0:
             raise CosimError(f"slave '{name}': adapt_every and horizon must be positive, median_of at least 1")
+        if not prediction_steps or not all(np.isfinite(float(step)) and step for step in prediction_steps):
+            raise CosimError(f"slave '{name}': prediction_steps must be a list of non-zero step sizes (counts)")
         self.adaptive, self.nominal = bool(adaptive), (float(y1), float(y2))
         self.adapt_every, self.warmup = float(adapt_every), float(warmup)
-        self.prediction_step, self.horizon, self.dt = float(prediction_step), float(horizon), float(dt)
+        self.prediction_steps = tuple(float(step) for step in prediction_steps)
+        self.horizon, self.dt = float(horizon), float(dt)
         self._y = self.declare("y", Causality.INPUT, description="Measured output (ADC count)")
         self._setpoint = self.declare("setpoint", Causality.INPUT, description="Setpoint (counts)")
         self.coefficients = ([f"a{i}" for i in range(1, na + 1)], [f"b{j}" for j in range(1, nb + 1)])
@@ -48,8 +53,8 @@ class FuzzyControllerSlave(PythonSlave):
                                   description="DAC code")
         self._gamma = self.declare("gamma", Causality.OUTPUT, description="adaptation factor (Eq. 12)")
         self._as = self.declare("AS", Causality.OUTPUT, start=100.0, description="Adaptive Space")
-        self._y1 = self.declare("y1", Causality.OUTPUT, start=y1, description="fastest clockwise code")
-        self._y2 = self.declare("y2", Causality.OUTPUT, start=y2, description="fastest counter-clockwise code")
+        self._y1 = self.declare("y1", Causality.OUTPUT, start=y1, description="clockwise end of the range next to the dead zone")
+        self._y2 = self.declare("y2", Causality.OUTPUT, start=y2, description="counter-clockwise end of the range next to the dead zone")
         self._last_adaptation = -np.inf
         self.median_of = int(median_of)
         self._choices: list[float] = []
@@ -64,7 +69,7 @@ class FuzzyControllerSlave(PythonSlave):
         """The identified model from the inputs, or None when it cannot predict anything."""
         a = self.values[self.index(self.coefficients[0])]
         b = self.values[self.index(self.coefficients[1])]
-        model = ArxModel(a, b, 0, self.dt)
+        model = ArxModel(a, b, 0, self.dt).with_integrator()
         gain = model.integrator_gain()
         return model if np.all(np.isfinite(np.r_[a, b])) and np.isfinite(gain) and gain > 0 else None
 
@@ -81,7 +86,7 @@ class FuzzyControllerSlave(PythonSlave):
             self._last_adaptation = end
             model = self.model()
             if model is not None:
-                gamma, _ = choose_gamma(model, self.requirement, *self.nominal, self.prediction_step,
+                gamma, _ = choose_gamma(model, self.requirement, *self.nominal, self.prediction_steps,
                                         self.horizon, self.design)
                 self._choices = (self._choices + [gamma])[-self.median_of:]
                 self._set_gamma(float(np.median(self._choices)))

@@ -84,7 +84,7 @@ def step_results(time: np.ndarray, y: np.ndarray, setpoint: np.ndarray, requirem
     return results
 
 
-def evaluate(name: str | Path, out_dir: str | Path, sets: list[str] | None = None, window: float = 7.0,
+def evaluate(name: str | Path, out_dir: str | Path, sets: list[str] | None = None, window: float = 9.5,
              progress: bool = True) -> PerformanceStudy:
     """Run the scenario, measure each step, write the CSV, a plot and a markdown table into `out_dir`."""
     scenario = load_scenario(name, sets=sets)
