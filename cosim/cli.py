@@ -16,6 +16,7 @@ from cosim.errors import CosimError
 
 EXIT_ERROR = 2
 EXIT_OUTSIDE_TOLERANCE = 1
+EXIT_POINTS_FAILED = 1
 EXIT_INTERNAL = 3
 
 
@@ -116,6 +117,51 @@ def _performance(args: argparse.Namespace) -> int:
     return 0 if study.met else EXIT_OUTSIDE_TOLERANCE
 
 
+def _campaign(args: argparse.Namespace) -> int:
+    from cosim.campaign import load_campaign, run_campaign
+
+    campaign = load_campaign(args.campaign)
+    result = run_campaign(campaign, args.out or Path("out") / campaign.name, args.workers, args.scheduler,
+                          progress=not args.no_progress)
+    failed = result.table[result.table["status"] == "failed"].drop_duplicates("point")
+    for _, row in failed.head(5).iterrows():
+        print(f"failed: point {row['point']} ({row['id']}): {row['error']}", file=sys.stderr)
+    if len(failed) > 5:
+        print(f"failed: ... and {len(failed) - 5} more points; see the table", file=sys.stderr)
+    where = f" on {result.executor}" if result.ran else ""
+    print(f"{campaign.name}: {result.points} points, {result.ok} ok, {result.failed} failed ({result.reused} "
+          f"reused, {result.ran} run{where}); wrote {result.csv_path} and "
+          f"{result.csv_path.with_suffix('.json').name} in {result.wall_time:.1f} s")
+    return EXIT_POINTS_FAILED if result.failed else 0
+
+
+CAMPAIGN_FORMAT = """\
+the campaign file (TOML):
+  scenario = "../scenarios/open-loop.toml"  # relative to the campaign file, or a scenario name
+  stop = 5.0                                # optional: instead of the scenario's stop time
+  seeds = 3                                 # optional: seeds first_seed .. first_seed + seeds - 1 (default 1)
+  first_seed = 1                            # optional (default 1)
+  seed_parameters = ["adc.seed"]            # the parameters that take a point's seed
+
+  [grid]                                    # every combination of these values
+  "plant.Bl" = [0.4, 0.8]
+
+  [sample]                                  # count draws per grid combination, seeded by seed
+  count = 4
+  seed = 7
+  "plant.Ra" = { uniform = [0.8, 2.0] }     # or { loguniform = [low, high] }, { choice = [values] }
+
+  [results]
+  variables = ["plant.w_m", "identification.pole*"]   # recorded columns (patterns); default all
+  times = [4.0, 5.0]                        # a row per time per point (the nearest recorded); default the stop
+
+Parameters are set as with `cosim run --set`. DIR/NAME.csv holds a row per point and time (point, id,
+seed, the parameters, time, the columns, status, error), DIR/NAME.json what ran where. Finished points are
+kept in DIR/points/ and not run again when the campaign is run again; failed points are retried. Exit code
+1 when a point failed (the table is still written).
+"""
+
+
 def _build_fmu(args: argparse.Namespace) -> int:
     from cosim.export.fmu_builder import build_fmu
 
@@ -169,6 +215,21 @@ def parser() -> argparse.ArgumentParser:
                     "requirement; write the CSV, a plot and a markdown table. Exits 1 when a step violates it.")
     _scenario_arguments(performance, "out/performance")
     performance.set_defaults(handler=_performance)
+
+    campaign = commands.add_parser(
+        "campaign", help="run a grid or random sample over a scenario's parameters and seeds, in parallel",
+        description="Run a campaign: every point (a grid combination x a sample draw x a seed) is one\n"
+                    "co-simulation, run on a local process pool or on a Dask cluster; the rows at the result\n"
+                    "times are collected into one table.",
+        epilog=CAMPAIGN_FORMAT, formatter_class=argparse.RawDescriptionHelpFormatter)
+    campaign.add_argument("campaign", metavar="CAMPAIGN", help="the campaign file (.toml)")
+    campaign.add_argument("--out", type=Path, metavar="DIR", help="where to write results (default: ./out/NAME)")
+    campaign.add_argument("--workers", type=int, metavar="N",
+                          help="processes of the local pool (default: one per core)")
+    campaign.add_argument("--scheduler", metavar="ADDRESS",
+                          help="run on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786, instead")
+    campaign.add_argument("--no-progress", action="store_true", help="no progress bar")
+    campaign.set_defaults(handler=_campaign)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",
                                description="Show an FMU's FMI version, kind and its inputs, outputs and "
