@@ -22,7 +22,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from cosim.campaign import run_campaign  # noqa: E402
+from cosim.campaign import expand, load_campaign, run_campaign  # noqa: E402
 
 CAMPAIGN = """
 scenario = "{scenario}"
@@ -54,23 +54,23 @@ def main() -> None:
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
 
-    work = Path(tempfile.mkdtemp(prefix="cosim-campaign-bench-"))
-    campaign = work / "bench.toml"
-    campaign.write_text(CAMPAIGN.format(scenario=HERE.parent / "scenarios" / "identification.toml", stop=args.stop))
-    warm_up = work / "warm-up.toml"
-    warm_up.write_text(CAMPAIGN.format(scenario=HERE.parent / "scenarios" / "identification.toml", stop=0.5))
-    start_up = timed(warm_up, work / "warm-up", workers=1)
-    points = 8
-    runs = iter(range(10 ** 6))
-    best = {workers: min(timed(campaign, work / f"run-{next(runs)}", workers=workers) for _ in range(args.repeat))
-            for workers in (1, 2)}
-    throughput = {workers: points / seconds for workers, seconds in best.items()}
+    scenario = HERE.parent / "scenarios" / "identification.toml"
+    with tempfile.TemporaryDirectory(prefix="cosim-campaign-bench-") as folder:
+        work = Path(folder)
+        campaign, warm_up = work / "bench.toml", work / "warm-up.toml"
+        campaign.write_text(CAMPAIGN.format(scenario=scenario, stop=args.stop))
+        warm_up.write_text(CAMPAIGN.format(scenario=scenario, stop=0.5))
+        points = len(expand(load_campaign(campaign)))
+        start_up = timed(warm_up, work / "warm-up", workers=1)
+        best = {workers: min(timed(campaign, work / f"run-{workers}-{k}", workers=workers) for k in range(args.repeat))
+                for workers in (1, 2)}
+        throughput = {workers: points / seconds for workers, seconds in best.items()}
 
-    from distributed import LocalCluster
+        from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        timed(warm_up, work / "dask-warm-up", scheduler=cluster.scheduler_address)
-        dask_seconds = timed(campaign, work / "dask", scheduler=cluster.scheduler_address)
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            timed(warm_up, work / "dask-warm-up", scheduler=cluster.scheduler_address)
+            dask_seconds = timed(campaign, work / "dask", scheduler=cluster.scheduler_address)
 
     print(f"campaign: {points} points of {args.stop:g} s of scenarios/identification.toml; {os.cpu_count()} cores, "
           f"shared (load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after); best of {args.repeat}")

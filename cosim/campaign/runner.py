@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time as wallclock
+from collections import Counter
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from importlib.metadata import version
@@ -19,7 +20,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.campaign.executors import executor
+from cosim.campaign.executors import Executor, executor
 from cosim.campaign.points import Point, expand
 from cosim.campaign.spec import Campaign, load_campaign
 from cosim.campaign.store import PointStore
@@ -82,13 +83,24 @@ def _identified(point: Point, result: pd.DataFrame) -> pd.DataFrame:
 
 def _write_side_file(path: Path, campaign: Campaign, summary: dict) -> None:
     versions = package_versions() | {name: version(name) for name in ("dask", "distributed")}
-    side = {"campaign": str(campaign.path.resolve()), "campaign_sha256": campaign.sha256, "scenario": str(campaign.scenario),
-            "scenario_sha256": campaign.scenario_sha256, **summary,
+    side = {"campaign": str(campaign.path.resolve()), "campaign_sha256": campaign.sha256,
+            "scenario": str(campaign.scenario), "scenario_sha256": campaign.scenario_sha256, **summary,
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"), "versions": versions}
     try:
         path.write_text(json.dumps(side, indent=2) + "\n")
     except OSError as error:
         raise CosimError(f"cannot write {path}: {error.strerror or error}") from None
+
+
+def _run(chosen: Executor, pending: list[Job], store: PointStore, points_per_id: Counter, bar: tqdm) -> None:
+    """Run the jobs, storing each result as it arrives (a lost worker's job is a failed result too)."""
+    counts = {"ok": 0, "failed": 0}
+    for job, outcome in chosen.completed(run_point, pending):
+        result = outcome if isinstance(outcome, pd.DataFrame) else failed_result(job, outcome)
+        store.save(job.point.id, result)
+        counts[result["status"].iloc[0]] += points_per_id[job.point.id]
+        bar.set_postfix(counts, refresh=False)
+        bar.update(points_per_id[job.point.id])
 
 
 def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, workers: int | None = None,
@@ -105,19 +117,10 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, workers: 
     pending = list({job.point.id: job for job in jobs if job.point.id not in finished}.values())
     reused = sum(p.id in finished for p in points)
     chosen = executor(workers, scheduler, at_most=len(pending))
-    bar = tqdm(total=len(points), initial=reused, desc=campaign.name, unit="point", disable=not progress)
-    counts = {"ok": 0, "failed": 0}
-    try:
-        if pending:
-            with chosen:
-                for job, outcome in chosen.completed(run_point, pending):
-                    result = outcome if isinstance(outcome, pd.DataFrame) else failed_result(job, outcome)
-                    store.save(job.point.id, result)
-                    counts[result["status"].iloc[0]] += 1
-                    bar.set_postfix(counts, refresh=False)
-                    bar.update(sum(p.id == job.point.id for p in points))
-    finally:
-        bar.close()
+    if pending:
+        with chosen, tqdm(total=len(points), initial=reused, desc=campaign.name, unit="point",
+                          disable=not progress) as bar:
+            _run(chosen, pending, store, Counter(p.id for p in points), bar)
     stored = {p.id: store.load(p.id) for p in points}
     table = pd.concat([_identified(p, stored[p.id]) for p in points], ignore_index=True)
     csv_path = out_dir / f"{campaign.name}.csv"
