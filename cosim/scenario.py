@@ -197,6 +197,12 @@ def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus:
         start[variable] = value
 
 
+def _resolve_paths(parameters: dict, names: tuple[str, ...], folder: Path) -> dict:
+    """File parameters of a Python slave are relative to the connection file, as FMU paths are."""
+    return {k: str((folder / v).resolve()) if k in names and isinstance(v, str) else v
+            for k, v in parameters.items()}
+
+
 def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
     key = f"slaves.{name}"
     spec = reader.table(key, SLAVE_KEYS, spec)
@@ -235,6 +241,7 @@ def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
         if not isinstance(parameters, dict):
             raise reader.error(f"{key}.parameters", "must be a table")
         try:
+            parameters = _resolve_paths(parameters, slave_class(type_name).PATH_PARAMETERS, reader.path.parent)
             slave = create_python_slave(type_name, name, parameters)
         except CosimError as error:
             raise reader.error(key, str(error)) from None
@@ -277,8 +284,12 @@ def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connec
         out_var, in_var = slaves[source].variables[output], slaves[target].variables[input_]
         if out_var.causality is not Causality.OUTPUT:
             raise reader.error(f"{key}.from", f"'{entry['from']}' is {out_var.causality.value}, not an output")
-        if in_var.causality is not Causality.INPUT:
-            raise reader.error(f"{key}.to", f"'{entry['to']}' is {in_var.causality.value}, not an input")
+        if in_var.causality is Causality.PARAMETER and not in_var.tunable:
+            raise reader.error(f"{key}.to", f"'{entry['to']}' is a parameter that is not tunable; a connection "
+                                            f"can drive only inputs and tunable parameters")
+        if in_var.causality not in (Causality.INPUT, Causality.PARAMETER):
+            raise reader.error(f"{key}.to", f"'{entry['to']}' is {in_var.causality.value}, not an input or a "
+                                            f"tunable parameter")
         if out_var.type is not in_var.type:
             raise reader.error(key, f"type mismatch: '{entry['from']}' is {out_var.type.value}, "
                                     f"'{entry['to']}' is {in_var.type.value}")

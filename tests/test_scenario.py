@@ -69,9 +69,9 @@ def test_unknown_slave_suggests_the_nearest(tmp_path):
     assert "connections[0].from: unknown slave 'sourc' (did you mean 'source'?)" in message
 
 
-def test_connection_must_go_from_an_output_to_an_input(tmp_path):
-    message = error_of(tmp_path, GOOD.replace('to = "plant.va"', 'to = "plant.Bl"'))
-    assert "connections[0].to: 'plant.Bl' is parameter, not an input" in message
+def test_connection_must_go_from_an_output_to_an_input_or_a_tunable_parameter(tmp_path):
+    message = error_of(tmp_path, GOOD.replace('to = "plant.va"', 'to = "plant.v_fb"'))
+    assert "connections[0].to: 'plant.v_fb' is output, not an input or a tunable parameter" in message
     message = error_of(tmp_path, GOOD.replace('from = "source.va"', 'from = "plant.va"'))
     assert "connections[0].from: 'plant.va' is input, not an output" in message
 

@@ -36,7 +36,8 @@ class VariableType(str, Enum):
 
 @dataclass(frozen=True)
 class VariableInfo:
-    """A declared variable. `depends_on` lists the inputs an output depends on directly (None: all)."""
+    """A declared variable. `depends_on` lists the inputs an output depends on directly (None: all);
+    `tunable` marks a parameter that may change during a run (a connection can drive it)."""
 
     name: str
     causality: Causality
@@ -45,6 +46,7 @@ class VariableInfo:
     start: float | None = None
     description: str = ""
     depends_on: tuple[str, ...] | None = None
+    tunable: bool = False
 
 
 class Slave(ABC):

@@ -84,7 +84,8 @@ def declared_variables(description) -> dict[str, VariableInfo]:
         if v.start is not None:
             start = float(v.start in ("true", True)) if v.type == "Boolean" else float(v.start)
         variables[v.name] = VariableInfo(v.name, causality, access[v.type][0], v.unit or "", start,
-                                         v.description or "", dependencies.get(v.name))
+                                         v.description or "", dependencies.get(v.name),
+                                         causality is Causality.PARAMETER and v.variability == "tunable")
     return variables
 
 

@@ -61,6 +61,8 @@ def create_python_slave(type_name: str, name: str, parameters: dict) -> PythonSl
 
 def _load_builtin_slaves() -> None:
     """Import the modules whose slaves register themselves."""
+    import cosim.slaves.diagnosis  # noqa: F401
+    import cosim.slaves.fault_injection  # noqa: F401
     import cosim.slaves.fuzzy_controller  # noqa: F401
     import cosim.slaves.identification  # noqa: F401
     import cosim.slaves.signal_chain  # noqa: F401
@@ -72,6 +74,8 @@ class PythonSlave(Slave):
     writing the outputs at `time + step` into `self.values`."""
 
     type_name = ""
+    #: parameters that name files: a scenario gives them relative to itself
+    PATH_PARAMETERS: tuple[str, ...] = ()
 
     def __init__(self, name: str):
         super().__init__(name)
