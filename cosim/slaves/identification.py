@@ -3,7 +3,8 @@
 Inputs: `u` (DAC code) and `y` (ADC count). The plant input is the code's distance from the motor driver's
 dead zone when `dead_zone` is given (what the armature voltage is proportional to), else the code less
 `u_offset`; the output is taken relative to y_offset, or to the first y. Outputs: the coefficients a1.. and b1.., the poles and zeros of the current model
-(magnitude `_abs` and angle `_arg`, poles sorted by decreasing magnitude, then angle), and the NCC and ZC
+(magnitude `_abs` and angle `_arg`, poles sorted by decreasing magnitude, then angle), the integrator
+gain `gain` (ArxModel.integrator_gain), and the NCC and ZC
 statistics with their bound over a sliding window of the last `window` samples, refreshed every
 `validate_every` samples.
 """
@@ -59,6 +60,8 @@ class ArxIdentification(PythonSlave):
         zeros = [f"zero{j}_{part}" for j in range(1, nb) for part in ("abs", "arg")]
         for output in coefficients + poles + zeros:
             self.declare(output, Causality.OUTPUT, depends_on=["u", "y"])
+        self._gain = self.declare("gain", Causality.OUTPUT, depends_on=["u", "y"],
+                                  description="integrator gain: output per sample per unit of input")
         for output, text in (("ncc", "max |NCC(i)| over the window (Eq. 9)"),
                              ("zc", "zero-crossing statistic (Eq. 10)"), ("bound", "2.17 / sqrt(N) (Eq. 11)"),
                              ("valid", "1 when both tests pass")):
@@ -91,6 +94,8 @@ class ArxIdentification(PythonSlave):
                 slots[: len(roots)] = roots
                 self.values[indices[0::2]] = np.abs(slots)
                 self.values[indices[1::2]] = np.angle(slots)
+        gain = model.integrator_gain()
+        self.values[self._gain] = gain if np.isfinite(gain) else 0.0  # no integrator (yet): no slope
         samples = self.estimator.samples
         self._history[(samples - 1) % self.window] = u, y
         if samples % self.validate_every == 0 and samples >= self.window:
