@@ -135,6 +135,30 @@ def _campaign(args: argparse.Namespace) -> int:
     return EXIT_POINTS_FAILED if result.failed else 0
 
 
+def _diagnose(args: argparse.Namespace) -> int:
+    from cosim.studies.diagnosis import diagnose
+
+    started = time.perf_counter()
+    campaigns = {k: v for k, v in (("train_campaign", args.train), ("test_campaign", args.test)) if v}
+    study = diagnose(args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
+                     **campaigns)
+    chosen = study.chosen
+    print(f"diagnosis: test accuracy {100 * chosen.evaluation.accuracy:.2f} % with {chosen.scan.best} trees on "
+          f"{chosen.definition.representation} features ({study.train_points} training and {study.test_points} "
+          f"test co-simulations); wrote {', '.join(str(f) for f in study.files)} in "
+          f"{time.perf_counter() - started:.1f} s")
+    return 0
+
+
+def _executor_arguments(command: argparse.ArgumentParser) -> None:
+    """Where campaign points run, shared by the commands that run campaigns."""
+    command.add_argument("--workers", type=int, metavar="N",
+                         help="processes of the local pool (default: one per core)")
+    command.add_argument("--scheduler", metavar="ADDRESS",
+                         help="run on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786, instead")
+    command.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 CAMPAIGN_FORMAT = """\
 the campaign file (TOML):
   scenario = "../scenarios/open-loop.toml"  # relative to the campaign file, or a scenario name
@@ -224,12 +248,23 @@ def parser() -> argparse.ArgumentParser:
         epilog=CAMPAIGN_FORMAT, formatter_class=argparse.RawDescriptionHelpFormatter)
     campaign.add_argument("campaign", metavar="CAMPAIGN", help="the campaign file (.toml)")
     campaign.add_argument("--out", type=Path, metavar="DIR", help="where to write results (default: ./out/NAME)")
-    campaign.add_argument("--workers", type=int, metavar="N",
-                          help="processes of the local pool (default: one per core)")
-    campaign.add_argument("--scheduler", metavar="ADDRESS",
-                          help="run on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786, instead")
-    campaign.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _executor_arguments(campaign)
     campaign.set_defaults(handler=_campaign)
+
+    diagnose = commands.add_parser(
+        "diagnose", help="train and judge the random-forest fault diagnosis on two campaigns",
+        description="Run (or resume) the training and the test campaign of fault data (every class of Table 5 "
+                    "at severities within its band), scan the forest's tree count by cross-validation on the "
+                    "training set, judge it on the test set and write the model, the confusion matrix (CSV, "
+                    "PNG, markdown) and the tree scan into DIR.")
+    diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN",
+                          help="the training campaign (default: scenarios/campaigns/diagnosis-train.toml)")
+    diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN",
+                          help="the test campaign (default: scenarios/campaigns/diagnosis-test.toml)")
+    diagnose.add_argument("--out", type=Path, default=Path("out") / "diagnosis", metavar="DIR",
+                          help="where to write results (default: ./out/diagnosis)")
+    _executor_arguments(diagnose)
+    diagnose.set_defaults(handler=_diagnose)
 
     info = commands.add_parser("info", help="show an FMU's kind and variables",
                                description="Show an FMU's FMI version, kind and its inputs, outputs and "

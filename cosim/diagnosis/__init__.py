@@ -1,0 +1,1 @@
+"""Fault diagnosis from identified models: features, the random forest, its file. Numerics only."""

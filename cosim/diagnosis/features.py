@@ -1,0 +1,68 @@
+"""The features a diagnosis classifies: the pole-zero pattern of an identified ARX model, and its gain.
+
+Two representations of the same pattern, both outputs of the identification slave:
+- "polar": the poles and zeros sorted by decreasing magnitude, then angle, as magnitude and angle pairs
+  (`pole1_abs`, `pole1_arg`, ...), the paper's root-locus view;
+- "polynomial": the coefficients of A and B (`a1..`, `b1..`), the symmetric functions of the same poles
+  and zeros. They carry the pattern without the sorting, whose order flips when two roots cross in
+  magnitude or a real pair turns complex, and which a forest's axis-parallel splits find hard.
+A pole-zero pattern fixes a transfer function up to its gain; the integrator gain (`gain`, output per
+sample per unit of input) is the third part, and the one in which the armature, bearing and load faults
+differ most. The definition is saved with a trained model, and a model is only ever applied to features of
+the same definition.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+
+
+REPRESENTATIONS = ("polar", "polynomial")
+
+
+@dataclass(frozen=True)
+class FeatureDefinition:
+    """Which outputs of an ARX identification with orders na, nb form a feature vector, in order."""
+
+    na: int = 4
+    nb: int = 4
+    representation: str = "polar"
+    gain: bool = True
+
+    def __post_init__(self):
+        if self.representation not in REPRESENTATIONS:
+            raise ValueError(f"a representation is one of {', '.join(REPRESENTATIONS)}, not "
+                             f"'{self.representation}'")
+
+    @property
+    def names(self) -> list[str]:
+        if self.representation == "polar":
+            roots = [f"pole{i}_{part}" for i in range(1, self.na + 1) for part in ("abs", "arg")]
+            roots += [f"zero{j}_{part}" for j in range(1, self.nb) for part in ("abs", "arg")]
+        else:
+            roots = [f"a{i}" for i in range(1, self.na + 1)] + [f"b{j}" for j in range(1, self.nb + 1)]
+        return roots + (["gain"] if self.gain else [])
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "names": self.names}
+
+    @property
+    def fingerprint(self) -> str:
+        """A short hash of the definition: equal fingerprints, interchangeable features."""
+        return hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+    @classmethod
+    def from_dict(cls, data: dict) -> FeatureDefinition:
+        return cls(int(data["na"]), int(data["nb"]), str(data["representation"]), bool(data["gain"]))
+
+    def matrix(self, table: pd.DataFrame, prefix: str = "identification.") -> np.ndarray:
+        """The feature rows of a results table whose columns are `prefix` + feature name."""
+        missing = [prefix + n for n in self.names if prefix + n not in table.columns]
+        if missing:
+            raise KeyError(f"the table has no column {missing[0]}")
+        return table[[prefix + n for n in self.names]].to_numpy(dtype=float)
