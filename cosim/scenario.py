@@ -21,12 +21,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import cosim
-from cosim.errors import CosimError, ScenarioError, did_you_mean
+from cosim.errors import CosimError, did_you_mean
 from cosim.manipulators import Change
 from cosim.ordering import AlgebraicLoopError, Connection, check_no_algebraic_loop
 from cosim.slaves.base import Causality, Slave, VariableType
 from cosim.slaves.fmu_slave import open_fmu
 from cosim.slaves.python_slave import create_python_slave, registered_types, slave_class
+from cosim.toml_reader import TomlReader
 
 TOP_KEYS = ("description", "simulation", "slaves", "connections", "changes", "record")
 SIMULATION_KEYS = ("start", "stop", "step", "algorithm", "seed")
@@ -101,48 +102,7 @@ def parse_value(text: str):
         return text
 
 
-class _Reader:
-    """Typed access to the parsed TOML with errors that name the file and the key."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.swapped: set[str] = set()  # slaves whose FMU was given with --fmu
-
-    def error(self, key: str, problem: str) -> ScenarioError:
-        return ScenarioError(self.path, key, problem)
-
-    def table(self, key: str, allowed: tuple[str, ...], value) -> dict:
-        if not isinstance(value, dict):
-            raise self.error(key, f"must be a table, not {type(value).__name__}")
-        for name in value:
-            if name not in allowed:
-                raise self.error(f"{key}.{name}" if key else name,
-                                 f"unknown key{did_you_mean(name, allowed)}; valid keys: {', '.join(allowed)}")
-        return value
-
-    def number(self, table: dict, key: str, name: str, default=None, integer: bool = False):
-        value = table.get(name, default)
-        if value is None:
-            raise self.error(f"{key}.{name}", "is required")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)) \
-                or not math.isfinite(value):
-            raise self.error(f"{key}.{name}", f"must be {'an integer' if integer else 'a finite number'}, "
-                                              f"not {value!r}")
-        return value
-
-    def string(self, table: dict, key: str, name: str, default=None, choices: tuple[str, ...] = ()):
-        value = table.get(name, default)
-        if value is None:
-            raise self.error(f"{key}.{name}", "is required")
-        if not isinstance(value, str):
-            raise self.error(f"{key}.{name}", f"must be a string, not {value!r}")
-        if choices and value not in choices:
-            raise self.error(f"{key}.{name}", f"'{value}' is not one of {', '.join(choices)}"
-                                              f"{did_you_mean(value, choices)}")
-        return value
-
-
-def _variable_ref(reader: _Reader, key: str, text, slaves: dict[str, Slave]) -> tuple[str, str]:
+def _variable_ref(reader: TomlReader, key: str, text, slaves: dict[str, Slave]) -> tuple[str, str]:
     """'slave.variable' split and checked: the slave and the variable must exist."""
     if not isinstance(text, str) or "." not in text:
         raise reader.error(key, f"must be 'slave.variable', not {text!r}")
@@ -156,13 +116,13 @@ def _variable_ref(reader: _Reader, key: str, text, slaves: dict[str, Slave]) -> 
     return slave_name, variable
 
 
-def _origin(reader: _Reader, slave: Slave) -> str:
+def _origin(reader: TomlReader, slave: Slave) -> str:
     path = getattr(slave, "path", None)
     swapped = ", given with --fmu" if slave.name in reader.swapped else ""
     return f" (FMU {path}{swapped})" if path else ""
 
 
-def _apply_overrides(reader: _Reader, slaves_table: dict, sets: list[str], fmus: list[str]) -> None:
+def _apply_overrides(reader: TomlReader, slaves_table: dict, sets: list[str], fmus: list[str]) -> None:
     for item in fmus:
         name, sep, path = item.partition("=")
         if not sep or not path:
@@ -203,7 +163,7 @@ def _resolve_paths(parameters: dict, names: tuple[str, ...], folder: Path) -> di
             for k, v in parameters.items()}
 
 
-def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
+def _build_slave(reader: TomlReader, name: str, spec: dict) -> tuple[Slave, int]:
     key = f"slaves.{name}"
     spec = reader.table(key, SLAVE_KEYS, spec)
     if "." in name:
@@ -248,7 +208,7 @@ def _build_slave(reader: _Reader, name: str, spec: dict) -> tuple[Slave, int]:
     return slave, multiple
 
 
-def _start_values(reader: _Reader, name: str, spec: dict, slave: Slave) -> dict[str, float]:
+def _start_values(reader: TomlReader, name: str, spec: dict, slave: Slave) -> dict[str, float]:
     key = f"slaves.{name}.start"
     table = spec.get("start", {})
     if not isinstance(table, dict):
@@ -269,7 +229,7 @@ def _start_values(reader: _Reader, name: str, spec: dict, slave: Slave) -> dict[
     return values
 
 
-def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connection]:
+def _connections(reader: TomlReader, data, slaves: dict[str, Slave]) -> list[Connection]:
     if not isinstance(data, list):
         raise reader.error("connections", "must be an array of tables: [[connections]] from = ..., to = ...")
     connections, driven = [], {}
@@ -300,7 +260,7 @@ def _connections(reader: _Reader, data, slaves: dict[str, Slave]) -> list[Connec
     return connections
 
 
-def _changes(reader: _Reader, data, slaves: dict[str, Slave], driven: set[tuple[str, str]], start: float,
+def _changes(reader: TomlReader, data, slaves: dict[str, Slave], driven: set[tuple[str, str]], start: float,
              stop: float, warnings: list[str]) -> list[Change]:
     if not isinstance(data, list):
         raise reader.error("changes", "must be an array of tables: [[changes]] time = ..., set = ..., value = ...")
@@ -325,7 +285,7 @@ def _changes(reader: _Reader, data, slaves: dict[str, Slave], driven: set[tuple[
     return changes
 
 
-def _record(reader: _Reader, data: dict, slaves: dict[str, Slave], step: float, name: str):
+def _record(reader: TomlReader, data: dict, slaves: dict[str, Slave], step: float, name: str):
     data = reader.table("record", RECORD_KEYS, data)
     patterns = data.get("variables", [f"{n}.*" for n in slaves])
     if not isinstance(patterns, list) or not all(isinstance(p, str) for p in patterns):
@@ -357,16 +317,7 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
                   fmus: list[str] | None = None) -> Scenario:
     """Read and validate a connection file, with the CLI's overrides (--stop-time, --set, --fmu) applied."""
     path = resolve_scenario_path(name)
-    reader = _Reader(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise CosimError(f"cannot read scenario {path}: {error.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise reader.error("", f"not valid TOML: {error}") from None
-    reader.table("", TOP_KEYS, data)
+    reader, text, data = TomlReader.read(path, "scenario", TOP_KEYS)
     simulation = reader.table("simulation", SIMULATION_KEYS, data.get("simulation", {}))
     start = float(reader.number(simulation, "simulation", "start", 0.0))
     stop = float(stop_time if stop_time is not None else reader.number(simulation, "simulation", "stop"))

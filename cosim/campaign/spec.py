@@ -17,14 +17,14 @@ from __future__ import annotations
 import fnmatch
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from cosim.errors import CosimError, ScenarioError, did_you_mean
-from cosim.scenario import _Reader, resolve_scenario_path
+from cosim.scenario import resolve_scenario_path
+from cosim.toml_reader import TomlReader
 
 TOP_KEYS = ("description", "scenario", "stop", "seeds", "first_seed", "seed_parameters", "grid", "sample",
             "results")
@@ -107,20 +107,20 @@ class Campaign:
         return self.times or (stop,)
 
 
-def _number(reader: _Reader, key: str, value, integer: bool = False) -> int | float:
+def _number(reader: TomlReader, key: str, value, integer: bool = False) -> int | float:
     if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)) \
             or not math.isfinite(value):
         raise reader.error(key, f"must be {'an integer' if integer else 'a finite number'}, not {value!r}")
     return value
 
 
-def _parameter_name(reader: _Reader, key: str, name: str, known: tuple[str, ...] = ()) -> str:
+def _parameter_name(reader: TomlReader, key: str, name: str, known: tuple[str, ...] = ()) -> str:
     if "." not in name or name.startswith(".") or name.endswith("."):
         raise reader.error(key, f"a parameter must be 'slave.name', not '{name}'{did_you_mean(name, known)}")
     return name
 
 
-def _scalar(reader: _Reader, key: str, value) -> Value:
+def _scalar(reader: TomlReader, key: str, value) -> Value:
     if isinstance(value, float) and not math.isfinite(value):
         raise reader.error(key, f"must be finite, not {value}")
     if not isinstance(value, (bool, int, float, str)):
@@ -128,7 +128,7 @@ def _scalar(reader: _Reader, key: str, value) -> Value:
     return value
 
 
-def _values(reader: _Reader, key: str, value) -> tuple[Value, ...]:
+def _values(reader: TomlReader, key: str, value) -> tuple[Value, ...]:
     """A non-empty array of distinct scalars (a repeated value would be the same co-simulation twice)."""
     if not isinstance(value, list) or not value:
         raise reader.error(key, f"must be a non-empty array of values, not {value!r}")
@@ -139,7 +139,7 @@ def _values(reader: _Reader, key: str, value) -> tuple[Value, ...]:
     return values
 
 
-def _distribution(reader: _Reader, key: str, value) -> Distribution:
+def _distribution(reader: TomlReader, key: str, value) -> Distribution:
     if not isinstance(value, dict) or len(value) != 1:
         raise reader.error(key, f"must be one of {{ uniform = [low, high] }}, {{ loguniform = [low, high] }} "
                                 f"or {{ choice = [values] }}, not {value!r}")
@@ -159,7 +159,7 @@ def _distribution(reader: _Reader, key: str, value) -> Distribution:
     return Distribution(kind, (float(arguments[0]), float(arguments[1])))
 
 
-def _scenario_path(reader: _Reader, value) -> Path:
+def _scenario_path(reader: TomlReader, value) -> Path:
     """The scenario file: a path relative to the campaign file, or a bare name as `cosim run` takes."""
     if not isinstance(value, str) or not value:
         raise reader.error("scenario", f"must be a path or a scenario name, not {value!r}")
@@ -174,7 +174,7 @@ def _scenario_path(reader: _Reader, value) -> Path:
         raise reader.error("scenario", str(error)) from None
 
 
-def _names(reader: _Reader, key: str, value) -> tuple[str, ...]:
+def _names(reader: TomlReader, key: str, value) -> tuple[str, ...]:
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
         raise reader.error(key, f"must be an array of strings, not {value!r}")
     if len(set(value)) < len(value):
@@ -185,16 +185,7 @@ def _names(reader: _Reader, key: str, value) -> tuple[str, ...]:
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file (what needs the scenario loaded is checked by the runner)."""
     path = Path(path)
-    reader = _Reader(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise CosimError(f"cannot read campaign {path}: {error.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise reader.error("", f"not valid TOML: {error}") from None
-    reader.table("", TOP_KEYS, data)
+    reader, text, data = TomlReader.read(path, "campaign", TOP_KEYS)
     if "scenario" not in data:
         raise reader.error("scenario", "is required: the scenario file the campaign runs")
     scenario = _scenario_path(reader, data["scenario"])
