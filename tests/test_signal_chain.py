@@ -48,6 +48,15 @@ def test_prbs_is_balanced_periodic_and_waits_for_its_start():
         Signal("code", {"prbs": {"nbits": 5, "bit_time": 0.2}})
 
 
+def test_a_manchester_prbs_keeps_an_integrator_within_one_bit():
+    spec = {"nbits": 5, "bit_time": 0.2, "low": -1, "high": 1}
+    times = np.arange(0, 2 * 62 * 0.2, 0.2) + 0.1  # one value per bit over a whole period
+    plain = np.cumsum([Signal("u", {"prbs": spec})(t) for t in times])
+    coded = np.cumsum([Signal("u", {"prbs": {**spec, "manchester": True}})(t) for t in times])
+    assert np.abs(coded).max() == 1 and np.abs(plain).max() > 3  # the plain one wanders for bits on end
+    assert coded[-1] == 0 and plain[-1] == 0  # both are balanced over their period
+
+
 def test_changes_are_validated(tmp_path):
     text = (ROOT / "scenarios" / "identification.toml").read_text().replace("../fmus", str(ROOT / "fmus"))
     for bad, message in (('set = "plant.Bl"', "changes[0].set: slave 'plant'"),

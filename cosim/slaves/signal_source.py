@@ -16,13 +16,16 @@ class Prbs:
     """A maximum-length pseudo-random binary sequence (scipy.signal.max_len_seq), repeated forever.
 
     The sequence of 2^nbits - 1 bits is followed by its complement, so that high and low alternate equally
-    often: an integrating plant driven by it does not drift away.
+    often: an integrating plant driven by it does not drift away. Within a sequence it still wanders, by
+    the longest excess of ones over zeros; with `manchester = true` every bit is followed by its complement
+    (each held for bit_time), so an integrator returns to where it was after every pair: a brush driven
+    at full speed stays within one bit's travel of its start.
     spec: nbits, bit_time (s), low, high, start (s, default 0), before (value before start, default the
-    mean of low and high).
+    mean of low and high), manchester (default false).
     """
 
     REQUIRED = ("nbits", "bit_time", "low", "high")
-    OPTIONAL = ("start", "before")
+    OPTIONAL = ("start", "before", "manchester")
 
     def __init__(self, name: str, spec: dict):
         if not isinstance(spec, dict) or set(spec) - set(self.REQUIRED + self.OPTIONAL) or \
@@ -32,8 +35,11 @@ class Prbs:
         if not 2 <= int(spec["nbits"]) <= 20 or not float(spec["bit_time"]) > 0:
             raise CosimError(f"signal '{name}': prbs needs 2 <= nbits <= 20 and bit_time > 0")
         sequence = max_len_seq(int(spec["nbits"]))[0]
+        sequence = np.concatenate([sequence, 1 - sequence])
+        if spec.get("manchester", False):
+            sequence = np.column_stack([sequence, 1 - sequence]).ravel()
         low, high = float(spec["low"]), float(spec["high"])
-        self.levels = [high if bit else low for bit in np.concatenate([sequence, 1 - sequence])]
+        self.levels = [high if bit else low for bit in sequence]
         self.bit_time, self.start = float(spec["bit_time"]), float(spec.get("start", 0.0))
         self.before = float(spec.get("before", (low + high) / 2))
 
