@@ -173,7 +173,7 @@ the campaign file (TOML):
   [sample]                                  # count draws per grid combination, seeded by seed
   count = 4
   seed = 7
-  "plant.Ra" = { uniform = [0.8, 2.0] }     # or { loguniform = [low, high] }, { choice = [values] }
+  "plant.Ra" = { uniform = [0.8, 2.0] }     # or { loguniform | integers = [low, high] }, { choice = [values] }
 
   [results]
   variables = ["plant.w_m", "identification.pole*"]   # recorded columns (patterns); default all

@@ -151,6 +151,7 @@ def test_malformed_campaigns_are_one_line_errors(tmp_path, change, fragments):
     (SAMPLED.replace('[0.8, 2.0]', '[2.0, 0.8]'), "sample.plant.Ra.uniform", "low < high"),
     (SAMPLED.replace('[0.1, 0.85]', '[0.0, 0.85]'), "sample.plant.Bm.loguniform", "0 < low < high"),
     (SAMPLED.replace("count = 4\n", ""), "sample.count", "is required"),
+    (SAMPLED.replace('uniform = [0.8, 2.0]', 'integers = [1, 2.5]'), "sample.plant.Ra.integers", "integers"),
     (SAMPLED.replace('"adc.noise_std" =', '"adc.seed" ='), "seed_parameters[0]", "is also in [sample]"),
     (SAMPLED.replace('seed_parameters = ["adc.seed"]', ""), "seed_parameters", "the 2 seeds would run the same"),
     (SAMPLED.replace('[0.4, 0.8]', '[0.4, 0.4]'), "grid.plant.Bl", "holds a value twice"),
@@ -163,6 +164,15 @@ def test_campaign_files_are_checked_before_anything_runs(tmp_path, text, key, pr
     with pytest.raises(ScenarioError) as raised:
         load_campaign(write(tmp_path, text))
     assert raised.value.key == key and problem in raised.value.problem
+
+
+def test_an_integer_draw_gives_every_point_a_seed_of_its_own(tmp_path):
+    text = SAMPLED.replace('seeds = 2\nfirst_seed = 5\nseed_parameters = ["adc.seed"]\n', "").replace(
+        '"adc.noise_std" = { choice = [0.0, 0.02, 0.05] }', '"adc.seed" = { integers = [1, 1000000] }')
+    points = expand(load_campaign(write(tmp_path, text)))
+    seeds = [p.parameters["adc.seed"] for p in points]
+    assert len(points) == 24 and len(set(seeds)) == 24 and all(isinstance(s, int) and 1 <= s <= 10**6 for s in seeds)
+    assert seeds == [p.parameters["adc.seed"] for p in expand(load_campaign(write(tmp_path, text, "again.toml")))]
 
 
 def test_result_times_outside_the_run_are_refused(tmp_path):

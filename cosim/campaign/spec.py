@@ -30,14 +30,15 @@ TOP_KEYS = ("description", "scenario", "stop", "seeds", "first_seed", "seed_para
             "results")
 SAMPLE_KEYS = ("count", "seed")
 RESULTS_KEYS = ("variables", "times")
-DISTRIBUTIONS = ("uniform", "loguniform", "choice")
+DISTRIBUTIONS = ("uniform", "loguniform", "integers", "choice")
 
 Value = bool | int | float | str
 
 
 @dataclass(frozen=True)
 class Distribution:
-    """How a sampled parameter is drawn: uniform or log-uniform over [low, high], or one of `values`."""
+    """How a sampled parameter is drawn: uniform or log-uniform over [low, high], an integer in [low, high]
+    (a noise seed of its own for every draw, say), or one of `values`."""
 
     kind: str
     values: tuple[Value, ...]
@@ -46,6 +47,8 @@ class Distribution:
         if self.kind == "choice":
             return self.values[int(random.integers(len(self.values)))]
         low, high = self.values
+        if self.kind == "integers":
+            return int(random.integers(int(low), int(high), endpoint=True))
         if self.kind == "loguniform":
             return float(math.exp(random.uniform(math.log(low), math.log(high))))
         return float(random.uniform(low, high))
@@ -141,8 +144,8 @@ def _values(reader: TomlReader, key: str, value) -> tuple[Value, ...]:
 
 def _distribution(reader: TomlReader, key: str, value) -> Distribution:
     if not isinstance(value, dict) or len(value) != 1:
-        raise reader.error(key, f"must be one of {{ uniform = [low, high] }}, {{ loguniform = [low, high] }} "
-                                f"or {{ choice = [values] }}, not {value!r}")
+        raise reader.error(key, f"must be one of {{ uniform = [low, high] }}, {{ loguniform = [low, high] }}, "
+                                f"{{ integers = [low, high] }} or {{ choice = [values] }}, not {value!r}")
     kind, arguments = next(iter(value.items()))
     if kind not in DISTRIBUTIONS:
         raise reader.error(f"{key}.{kind}", f"unknown distribution{did_you_mean(kind, DISTRIBUTIONS)}; valid: "
@@ -153,10 +156,12 @@ def _distribution(reader: TomlReader, key: str, value) -> Distribution:
         return Distribution(kind, tuple(_scalar(reader, f"{key}.choice[{i}]", v) for i, v in enumerate(arguments)))
     bounds_ok = isinstance(arguments, list) and len(arguments) == 2 and all(
         isinstance(b, (int, float)) and not isinstance(b, bool) and math.isfinite(b) for b in arguments)
-    if not bounds_ok or not arguments[0] < arguments[1] or (kind == "loguniform" and arguments[0] <= 0):
+    if not bounds_ok or not arguments[0] < arguments[1] or (kind == "loguniform" and arguments[0] <= 0) or \
+            (kind == "integers" and not all(isinstance(b, int) for b in arguments)):
         lowest = "0 < low" if kind == "loguniform" else "low"
-        raise reader.error(f"{key}.{kind}", f"must be [low, high] with {lowest} < high, not {arguments!r}")
-    return Distribution(kind, (float(arguments[0]), float(arguments[1])))
+        whole = " integers" if kind == "integers" else ""
+        raise reader.error(f"{key}.{kind}", f"must be [low, high]{whole} with {lowest} < high, not {arguments!r}")
+    return Distribution(kind, tuple(arguments) if kind == "integers" else (float(arguments[0]), float(arguments[1])))
 
 
 def _scenario_path(reader: TomlReader, value) -> Path:
