@@ -1,11 +1,13 @@
 """Online fault diagnosis as a slave: the trained random forest applied to the identified model.
 
-Inputs: the features of the model's definition (`pole1_abs`, `pole1_arg`, ..., `gain`), connected from an
-arx-identification slave of the same orders. Outputs: `class` (the class of Table 5 the forest finds most
-probable; 0 before the first diagnosis) and `probability` (the forest's share of votes for it). It
-classifies every `every` seconds from `after` on (an identification needs time to converge), and each
-diagnosis is the class most probable on average over the last `average_of` classifications, which damps
-the noise of a model identified online.
+Inputs: the features of the model's definition (e.g. `a1`, ..., `b4`, `gain`), connected from an
+arx-identification slave of the same orders and settings as the training data's. Outputs: `class` (the
+class of Table 5 the forest finds most probable, or 0, undecided: before the first diagnosis, and while no
+class reaches `min_probability`) and `probability` (the forest's share of votes for the most probable
+class). It classifies every `every` seconds from `after` on (an identification needs time to converge),
+averaging the probabilities of the last `average_of` classifications, which damps the noise of a model
+identified online. After a fault the identified model is for a while a blend of the plant before and
+after, which no class describes; the threshold keeps such blends from being reported as a third class.
 """
 
 from __future__ import annotations
@@ -22,10 +24,13 @@ from cosim.slaves.python_slave import PythonSlave, register
 class FaultDiagnosis(PythonSlave):
     PATH_PARAMETERS = ("model",)
 
-    def __init__(self, name: str, model: str, every: float = 1.0, after: float = 10.0, average_of: int = 5):
+    def __init__(self, name: str, model: str, every: float = 1.0, after: float = 10.0, average_of: int = 5,
+                 min_probability: float = 0.5):
         super().__init__(name)
-        if not float(every) > 0 or float(after) < 0 or int(average_of) < 1:
-            raise CosimError(f"slave '{name}': every must be positive, after at least 0, average_of at least 1")
+        if not float(every) > 0 or float(after) < 0 or int(average_of) < 1 or not 0 <= min_probability < 1:
+            raise CosimError(f"slave '{name}': every must be positive, after at least 0, average_of at least 1, "
+                             f"min_probability in [0, 1)")
+        self.min_probability = float(min_probability)
         self.forest, self.definition, _ = load_model(model)
         self.every, self.after, self.average_of = float(every), float(after), int(average_of)
         self._features = [self.declare(n, Causality.INPUT, description="feature of the identified model")
@@ -47,4 +52,5 @@ class FaultDiagnosis(PythonSlave):
         self._recent = (self._recent + [probabilities])[-self.average_of:]
         mean = np.mean(self._recent, axis=0)
         best = int(np.argmax(mean))
-        self.values[[self._class, self._probability]] = [self.forest.classes_[best], mean[best]]
+        decided = self.forest.classes_[best] if mean[best] >= self.min_probability else 0
+        self.values[[self._class, self._probability]] = [decided, mean[best]]
