@@ -174,3 +174,24 @@ def test_an_outlier_hold_still_learns_a_plant_that_has_changed():
     for uk, yk in zip(u, y):
         estimator.update(uk, yk)
     assert np.allclose(estimator.theta[4:], 2 * B, rtol=0.05)
+
+
+def test_covariance_resetting_follows_an_abrupt_change_and_stays_quiet_otherwise():
+    """B doubles at mid-run; with forgetting 0.999 alone the estimate is still a blend 1000 samples later,
+    with a reset on the threefold rise of the a-priori error it has converged; a steady plant never resets."""
+    rng = np.random.default_rng(6)
+    u = np.sign(rng.standard_normal(N))
+    y = np.zeros(N)
+    for t in range(4, N):
+        b = B if t < N // 2 else 2 * B
+        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + 0.1 * rng.standard_normal()
+    blending, resetting = RLS(ORDER, lambda1=0.999), RLS(ORDER, lambda1=0.999, reset_on_change=3.0)
+    steady = RLS(ORDER, lambda1=0.999, reset_on_change=3.0)
+    for k in range(N // 2 + 1000):
+        blending.update(u[k], y[k])
+        resetting.update(u[k], y[k])
+    for k in range(N // 2):
+        steady.update(u[k], y[k])
+    assert resetting.resets == 1 and np.allclose(resetting.theta[4:], 2 * B, rtol=0.05)
+    assert not np.allclose(blending.theta[4:], 2 * B, rtol=0.05)
+    assert steady.resets == 0

@@ -37,6 +37,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from cosim.identification.arx import ArxModel, ArxOrder, SAMPLE_TIME
+from cosim.identification.change_detection import ChangeDetector
 
 
 def _push(history: np.ndarray, value: float) -> None:
@@ -53,7 +54,7 @@ class RecursiveEstimator(ABC):
 
     def __init__(self, order: ArxOrder, lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0,
                  dt: float = SAMPLE_TIME, hold_when_idle: bool = False, outlier: float | None = None,
-                 outlier_hold: int = 40):
+                 outlier_hold: int = 40, reset_on_change: float | None = None):
         if not 0.0 < lambda1 <= 1.0 or not 0.0 < lambda0 <= 1.0:
             raise ValueError("forgetting factors lambda1 and lambda0 must lie in (0, 1]")
         if outlier is not None and not outlier > 0 or outlier_hold < 1:
@@ -67,6 +68,8 @@ class RecursiveEstimator(ABC):
         self._u = np.zeros(order.d + order.nb)  # u(t-1), u(t-2), ...
         self.samples = 0
         self._since_outlier = 2 * self.outlier_hold  # samples since the last hold began
+        self.change = None if reset_on_change is None else ChangeDetector(reset_on_change)
+        self.resets = 0
 
     def _psi(self) -> np.ndarray:
         return np.concatenate([-self._y, self._u[self.order.d:]])
@@ -94,6 +97,9 @@ class RecursiveEstimator(ABC):
     def update(self, u: float, y: float) -> np.ndarray:
         """Take the sample (u(t), y(t)) and return theta(t)."""
         if self.samples >= self.order.lags and not self._idle() and not self._outlying(float(y)):
+            if self.change is not None and self.change(float(y) - self.theta @ self._psi()):
+                self.F = self.f0 * np.eye(self.order.n_parameters)  # the plant changed: learn it afresh
+                self.resets += 1
             self._adapt(self._psi(), float(y))
             self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
         self._remember(float(u), float(y))

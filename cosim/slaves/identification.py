@@ -33,7 +33,7 @@ class ArxIdentification(PythonSlave):
                  lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0, u_offset: float = 127.5,
                  dead_zone: list[float] | None = None, y_offset: float | None = None, window: int = 1000,
                  validate_every: int = 200, dt: float = 0.005, hold_when_idle: bool = False,
-                 outlier: float | None = None, outlier_hold: int = 40):
+                 outlier: float | None = None, outlier_hold: int = 40, reset_on_change: float | None = None):
         super().__init__(name)
         if method not in ESTIMATORS:
             raise CosimError(f"slave '{name}': unknown method '{method}' (use {', '.join(ESTIMATORS)})")
@@ -41,7 +41,7 @@ class ArxIdentification(PythonSlave):
             self.order = ArxOrder(na, nb, d)
             self.estimator = ESTIMATORS[method](self.order, lambda1=lambda1, lambda0=lambda0, f0=f0, dt=dt,
                                                 hold_when_idle=bool(hold_when_idle), outlier=outlier,
-                                                outlier_hold=int(outlier_hold))
+                                                outlier_hold=int(outlier_hold), reset_on_change=reset_on_change)
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
         if dead_zone is not None and (len(dead_zone) != 2 or dead_zone[0] > dead_zone[1]):
