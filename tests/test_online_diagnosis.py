@@ -1,0 +1,24 @@
+"""The online diagnosis of scenarios/fault-diagnosis.toml with the committed model of results/diagnosis/
+(written by `cosim diagnose --out results/diagnosis`): healthy, then a fault injected at 180 s that the
+forest names within a minute, as the identification resets its gain on the change."""
+
+from __future__ import annotations
+
+import pytest
+
+from cosim.scenario import load_scenario
+from cosim.simulation import run
+
+
+@pytest.mark.parametrize("mode, severity, expected", [("bearing", 0.5, 41), ("load-friction", 1.25, 62)])
+def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, severity, expected):
+    scenario = load_scenario("fault-diagnosis", None, [f'fault.mode="{mode}"', f"fault.severity={severity}"])
+    frame = run(scenario, tmp_path, progress=False).frame.set_index("time")
+    diagnosed, truth = frame["diagnosis.class"], frame["fault.class"]
+    assert (diagnosed.loc[:119] == 0).all()  # nothing before `after`
+    assert (diagnosed.loc[120:180] == 1).all()  # healthy
+    assert (truth.loc[181:] == expected).all()
+    assert set(diagnosed.loc[181:]) <= {1, 0, expected}  # still healthy, undecided, or right: never another class
+    first = diagnosed.loc[181:][diagnosed.loc[181:] == expected].index[0]
+    assert first - 180 < 60  # the gain reset on the change: no minutes of a blended model
+    assert (diagnosed.loc[600:] == expected).all()
