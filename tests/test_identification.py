@@ -113,14 +113,8 @@ def test_pool_ranks_validated_models_first():
 
 def test_forgetting_tracks_a_parameter_change():
     """B grows by half at mid-run: RLS with lambda1 = 0.98 follows, without forgetting it lags behind."""
-    rng = np.random.default_rng(5)
-    u = np.sign(rng.standard_normal(N))
-    e = 0.05 * rng.standard_normal(N)
+    u, y = input_gain_step(1.5, 0.05, seed=5)
     changed = B * 1.5
-    y = np.zeros(N)
-    for t in range(4, N):
-        b = B if t < N // 2 else changed
-        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + e[t]
     tracking, frozen = RLS(ORDER, lambda1=0.98), RLS(ORDER)
     for uk, yk in zip(u, y):
         tracking.update(uk, yk)
@@ -162,14 +156,20 @@ def test_an_outlier_hold_keeps_an_unexplained_jump_out_of_the_estimate():
     assert held == pytest.approx(undisturbed, abs=0.01)
 
 
-def test_an_outlier_hold_still_learns_a_plant_that_has_changed():
-    """The input gain doubles: the errors stay large, yet every hold is followed by samples that are taken."""
-    rng = np.random.default_rng(4)
+def input_gain_step(factor: float, noise: float, seed: int):
+    """A binary input and the true system's output with ARX noise, B multiplied by `factor` at mid-run."""
+    rng = np.random.default_rng(seed)
     u = np.sign(rng.standard_normal(N))
     y = np.zeros(N)
     for t in range(4, N):
-        b = B if t < N // 2 else 2 * B
-        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + 0.05 * rng.standard_normal()
+        b = B if t < N // 2 else factor * B
+        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + noise * rng.standard_normal()
+    return u, y
+
+
+def test_an_outlier_hold_still_learns_a_plant_that_has_changed():
+    """The input gain doubles: the errors stay large, yet every hold is followed by samples that are taken."""
+    u, y = input_gain_step(2.0, 0.05, seed=4)
     estimator = RLS(ORDER, lambda1=0.98, outlier=3.0, outlier_hold=40)
     for uk, yk in zip(u, y):
         estimator.update(uk, yk)
@@ -179,12 +179,7 @@ def test_an_outlier_hold_still_learns_a_plant_that_has_changed():
 def test_covariance_resetting_follows_an_abrupt_change_and_stays_quiet_otherwise():
     """B doubles at mid-run; with forgetting 0.999 alone the estimate is still a blend 1000 samples later,
     with a reset on the threefold rise of the a-priori error it has converged; a steady plant never resets."""
-    rng = np.random.default_rng(6)
-    u = np.sign(rng.standard_normal(N))
-    y = np.zeros(N)
-    for t in range(4, N):
-        b = B if t < N // 2 else 2 * B
-        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + 0.1 * rng.standard_normal()
+    u, y = input_gain_step(2.0, 0.1, seed=6)
     blending, resetting = RLS(ORDER, lambda1=0.999), RLS(ORDER, lambda1=0.999, reset_on_change=3.0)
     steady = RLS(ORDER, lambda1=0.999, reset_on_change=3.0)
     for k in range(N // 2 + 1000):
