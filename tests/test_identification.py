@@ -113,8 +113,14 @@ def test_pool_ranks_validated_models_first():
 
 def test_forgetting_tracks_a_parameter_change():
     """B grows by half at mid-run: RLS with lambda1 = 0.98 follows, without forgetting it lags behind."""
-    u, y = input_gain_step(1.5, 0.05, seed=5)
+    rng = np.random.default_rng(5)
+    u = np.sign(rng.standard_normal(N))
+    e = 0.05 * rng.standard_normal(N)
     changed = B * 1.5
+    y = np.zeros(N)
+    for t in range(4, N):
+        b = B if t < N // 2 else changed
+        y[t] = -A @ y[t - 4: t][::-1] + b @ u[t - 4: t][::-1] + e[t]
     tracking, frozen = RLS(ORDER, lambda1=0.98), RLS(ORDER)
     for uk, yk in zip(u, y):
         tracking.update(uk, yk)
