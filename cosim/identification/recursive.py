@@ -78,7 +78,7 @@ class RecursiveEstimator(ABC):
         """No input in the regressor: the sample says nothing about B, and forgetting would wind F up."""
         return self.hold_when_idle and not np.any(self._u[self.order.d:])
 
-    def _outlying(self, y: float) -> bool:
+    def _outlying(self, error: float, psi: np.ndarray) -> bool:
         """Hold the estimate for `outlier_hold` samples from an a-priori error that, normalized by its spread
         sqrt(1 + psi' F psi), exceeds `outlier`: the output moved for a reason the model has no input for
         (a grid-voltage step), and the transient would bias theta. Each hold is followed by as many samples
@@ -88,20 +88,22 @@ class RecursiveEstimator(ABC):
             return True
         if self.outlier is None or self._since_outlier <= 2 * self.outlier_hold:
             return False
-        psi = self._psi()
-        if abs(y - self.theta @ psi) > self.outlier * np.sqrt(1.0 + psi @ self.F @ psi):
+        if abs(error) > self.outlier * np.sqrt(1.0 + psi @ self.F @ psi):
             self._since_outlier = 1
             return True
         return False
 
     def update(self, u: float, y: float) -> np.ndarray:
         """Take the sample (u(t), y(t)) and return theta(t)."""
-        if self.samples >= self.order.lags and not self._idle() and not self._outlying(float(y)):
-            if self.change is not None and self.change(float(y) - self.theta @ self._psi()):
-                self.F = self.f0 * np.eye(self.order.n_parameters)  # the plant changed: learn it afresh
-                self.resets += 1
-            self._adapt(self._psi(), float(y))
-            self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
+        if self.samples >= self.order.lags and not self._idle():
+            psi, y = self._psi(), float(y)
+            error = y - self.theta @ psi  # a priori
+            if not self._outlying(error, psi):
+                if self.change is not None and self.change(error):
+                    self.F = self.f0 * np.eye(self.order.n_parameters)  # the plant changed: learn it afresh
+                    self.resets += 1
+                self._adapt(psi, y)
+                self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
         self._remember(float(u), float(y))
         self.samples += 1
         return self.theta
