@@ -53,8 +53,10 @@ class FuzzyControllerSlave(PythonSlave):
                                   description="DAC code")
         self._gamma = self.declare("gamma", Causality.OUTPUT, description="adaptation factor (Eq. 12)")
         self._as = self.declare("AS", Causality.OUTPUT, start=100.0, description="Adaptive Space")
-        self._y1 = self.declare("y1", Causality.OUTPUT, start=y1, description="clockwise end of the range next to the dead zone")
-        self._y2 = self.declare("y2", Causality.OUTPUT, start=y2, description="counter-clockwise end of the range next to the dead zone")
+        self._y1 = self.declare("y1", Causality.OUTPUT, start=y1,
+                                description="clockwise end of the range next to the dead zone")
+        self._y2 = self.declare("y2", Causality.OUTPUT, start=y2,
+                                description="counter-clockwise end of the range next to the dead zone")
         self._last_adaptation = -np.inf
         self.median_of = int(median_of)
         self._choices: list[float] = []

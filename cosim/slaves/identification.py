@@ -2,10 +2,10 @@
 
 Inputs: `u` (DAC code) and `y` (ADC count). The plant input is the code's distance from the motor driver's
 dead zone when `dead_zone` is given (what the armature voltage is proportional to), else the code less
-`u_offset`; the output is taken relative to y_offset, or to the first y. Outputs: the coefficients a1.. and b1.., the poles and zeros of the current model
-(magnitude `_abs` and angle `_arg`, poles sorted by decreasing magnitude, then angle), the integrator
-gain `gain` (ArxModel.integrator_gain), and the NCC and ZC
-statistics with their bound over a sliding window of the last `window` samples, refreshed every
+`u_offset`; the output is taken relative to y_offset, or to the first y. Outputs: the coefficients a1..
+and b1.., the poles and zeros of the current model (magnitude `_abs` and angle `_arg`, poles sorted by
+decreasing magnitude, then angle), the integrator gain `gain` (ArxModel.integrator_gain), and the NCC and
+ZC statistics with their bound over a sliding window of the last `window` samples, refreshed every
 `validate_every` samples.
 """
 
