@@ -91,19 +91,27 @@ def evaluate(name: str | Path, out_dir: str | Path, sets: list[str] | None = Non
     study = PerformanceStudy(scenario, flc.requirement, steps, float(frame[f"{flc_name}.AS"].iloc[-1]),
                              [result.csv_path])
     out = Path(out_dir)
-    _plot(frame, y_column, setpoint_column, flc_name, loop.disturbances, out / f"{scenario.name}.png", scenario.name)
+    units = {column: scenario.unit_of(column) for column in loop.disturbances}
+    _plot(frame, y_column, setpoint_column, flc_name, units, out / f"{scenario.name}.png", scenario.name)
     (out / f"{scenario.name}.md").write_text(report(study, flc))
     study.files += [out / f"{scenario.name}.png", out / f"{scenario.name}.md"]
     return study
 
 
-def _plot(frame, y_column, setpoint_column, flc_name, disturbances, path: Path, title: str) -> None:
+def _plot(frame, y_column, setpoint_column, flc_name, disturbance_units: dict[str, str], path: Path,
+          title: str) -> None:
     figure, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     axes[0].plot(frame["time"], frame[setpoint_column], "k--", linewidth=1, label="setpoint")
     axes[0].plot(frame["time"], frame[y_column], linewidth=1, label="output (analog feedback in counts)")
-    for column in disturbances:  # mark where a disturbance changes
-        for change in frame["time"].to_numpy()[np.flatnonzero(np.diff(frame[column].to_numpy())) + 1]:
-            axes[0].axvline(change, color="tab:orange", linewidth=0.8, linestyle=":")
+    for column, unit in disturbance_units.items():  # mark where a disturbance changes, with its new value
+        values = frame[column].to_numpy()
+        changes = np.flatnonzero(np.diff(values)) + 1
+        for number, index in enumerate(changes):
+            time = frame["time"].iloc[index]
+            axes[0].axvline(time, color="tab:orange", linewidth=0.8, linestyle=":",
+                            label=f"{column} changes" if number == 0 else None)
+            axes[0].annotate(f"{values[index]:g} {unit}".strip(), (time, 1), xycoords=("data", "axes fraction"),
+                             xytext=(2, -10), textcoords="offset points", fontsize=7, color="tab:orange")
     axes[0].set_ylabel("counts")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[1].plot(frame["time"], frame[f"{flc_name}.code"], linewidth=0.8)
