@@ -15,6 +15,8 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from cosim.errors import CosimError, SimulationError, check_argument
 from cosim.interrupts import Interrupted, shielded
 from cosim.ordering import Connection, check_no_algebraic_loop, fresh_connections, gauss_seidel_order
@@ -111,6 +113,21 @@ def _compile_loop(held: Sequence[tuple[int, Sequence[Transfer]]], due: Sequence[
     return names["loop"]
 
 
+def _mapped(reader: Callable[[], np.ndarray], group: Sequence[Connection]) -> Callable[[], np.ndarray]:
+    """`reader` with the connections' linear maps (factor * value + offset) applied, into a buffer of its own;
+    `reader` itself when every connection copies unchanged (the common case keeps its zero-copy transfer)."""
+    if all(c.identity for c in group):
+        return reader
+    factors = np.array([c.factor for c in group])
+    offsets = np.array([c.offset for c in group])
+    out = np.empty(len(group))
+
+    def read() -> np.ndarray:
+        return np.add(np.multiply(reader(), factors, out=out), offsets, out=out)
+
+    return read
+
+
 class Master:
     """Steps `slaves` from start to stop with communication step `step`."""
 
@@ -153,8 +170,8 @@ class Master:
                 if c.target == name:
                     incoming.setdefault((c.source, fresh), []).append(c)
             for (source, fresh), group in incoming.items():
-                transfer = self.slaves[name].transfer([c.input for c in group],
-                                                      self.slaves[source].reader([c.output for c in group]))
+                reader = _mapped(self.slaves[source].reader([c.output for c in group]), group)
+                transfer = self.slaves[name].transfer([c.input for c in group], reader)
                 (stepper.fresh if fresh else stepper.held).append(transfer)
             steppers.append(stepper)
         return steppers

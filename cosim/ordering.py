@@ -24,15 +24,24 @@ from cosim.slaves.base import Causality, Slave
 
 @dataclass(frozen=True)
 class Connection:
-    """The value of `source.output` is copied to `target.input` at every communication point."""
+    """The value of `source.output` is copied to `target.input` at every communication point, as
+    `factor * value + offset` (SSP's linear transformation and unit conversion; 1 and 0 copy it unchanged)."""
 
     source: str
     output: str
     target: str
     input: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def identity(self) -> bool:
+        """Whether the value is copied unchanged."""
+        return self.factor == 1.0 and self.offset == 0.0
 
     def __str__(self) -> str:
-        return f"{self.source}.{self.output} -> {self.target}.{self.input}"
+        mapped = "" if self.identity else f" (x {self.factor:g} + {self.offset:g})"
+        return f"{self.source}.{self.output} -> {self.target}.{self.input}{mapped}"
 
 
 class AlgebraicLoopError(CosimError):

@@ -6,7 +6,7 @@ suggests the nearest valid name. See scenarios/open-loop.toml for the format:
     [simulation]  start, stop, step (communication step, s), algorithm ("gauss-seidel" | "jacobi")
     [slaves.NAME] fmu = "path.fmu" (relative to this file) or type = "registered-python-slave",
                   interface, tolerance, step_multiple, [slaves.NAME.parameters], [slaves.NAME.start]
-    [[connections]] from = "slave.output", to = "slave.input"
+    [[connections]] from = "slave.output", to = "slave.input", factor, offset (optional: to = factor from + offset)
     [[changes]]   time = 30.0, set = "slave.variable", value = 0.8 (a parameter or input stepped mid-run)
     [record]      variables = ["slave.variable" | "slave.*"], interval (s), file (CSV name)
 """
@@ -32,7 +32,8 @@ from cosim.toml_reader import TomlReader, finite
 TOP_KEYS = ("description", "simulation", "slaves", "connections", "changes", "record")
 SIMULATION_KEYS = ("start", "stop", "step", "algorithm", "seed")
 SLAVE_KEYS = ("fmu", "type", "interface", "tolerance", "step_multiple", "isolate", "parameters", "start")
-CONNECTION_KEYS = ("from", "to")
+CONNECTION_KEYS = ("from", "to", "factor", "offset")
+REQUIRED_CONNECTION_KEYS = ("from", "to")
 RECORD_KEYS = ("variables", "interval", "file")
 CHANGE_KEYS = ("time", "set", "value")
 INTERFACES = ("CoSimulation", "ModelExchange")
@@ -343,7 +344,7 @@ def _connections(reader: TomlReader, data, slaves: dict[str, Slave]) -> list[Con
     for i, entry in enumerate(data):
         key = f"connections[{i}]"
         entry = reader.table(key, CONNECTION_KEYS, entry)
-        for required in CONNECTION_KEYS:
+        for required in REQUIRED_CONNECTION_KEYS:
             if required not in entry:
                 raise reader.error(f"{key}.{required}", "is required")
         source, output = _variable_ref(reader, f"{key}.from", entry["from"], slaves)
@@ -363,7 +364,13 @@ def _connections(reader: TomlReader, data, slaves: dict[str, Slave]) -> list[Con
         if entry["to"] in driven:
             raise reader.error(f"{key}.to", f"'{entry['to']}' is already driven by connections[{driven[entry['to']]}]")
         driven[entry["to"]] = i
-        connections.append(Connection(source, output, target, input_))
+        factor, offset = (float(reader.number(entry, key, name, default)) for name, default in (("factor", 1.0),
+                                                                                              ("offset", 0.0)))
+        connection = Connection(source, output, target, input_, factor, offset)
+        if not connection.identity and out_var.type is not VariableType.REAL:
+            raise reader.error(key, f"a factor or offset applies to Real variables only; '{entry['from']}' is "
+                                    f"{out_var.type.value}")
+        connections.append(connection)
     return connections
 
 
@@ -452,15 +459,32 @@ def _run_steps(reader: TomlReader, key: str, start: float, stop: float, step: fl
 
 
 def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[str] | None = None,
-                  fmus: list[str] | None = None) -> Scenario:
-    """Read and validate a connection file, with the CLI's overrides (--stop-time, --set, --fmu) applied."""
+                  fmus: list[str] | None = None, step: float | None = None) -> Scenario:
+    """Read and validate a connection file (or an SSP archive, see cosim.ssp), with the CLI's overrides
+    (--stop-time, --set, --fmu, --step) applied."""
     path = resolve_scenario_path(name)
+    if path.suffix == ".ssp":
+        from cosim.ssp.reader import load_ssp  # the SSP reader builds on this module
+
+        return load_ssp(path, stop_time, sets, fmus, step)
     reader, text, data = TomlReader.read(path, "scenario", TOP_KEYS)
+    return build_scenario(reader, text, data, stop_time, sets, fmus, step)
+
+
+def build_scenario(reader: TomlReader, text: str, data: dict, stop_time: float | None = None,
+                   sets: list[str] | None = None, fmus: list[str] | None = None,
+                   step: float | None = None) -> Scenario:
+    """The Scenario of a connection file's parsed tables (`data`), checked; `reader` names the file and turns
+    a key into its place in the file when something is wrong."""
+    path = reader.path
     simulation = reader.table("simulation", SIMULATION_KEYS, data.get("simulation", {}))
     start = float(reader.number(simulation, "simulation", "start", 0.0))
-    step = float(reader.number(simulation, "simulation", "step"))
+    if step is not None and not finite(step):
+        raise reader.error("--step", f"must be a finite number, not {shown(step)}")
+    step_key = "--step" if step is not None else "simulation.step"
+    step = float(step) if step is not None else float(reader.number(simulation, "simulation", "step"))
     if step <= 0:
-        raise reader.error("simulation.step", f"must be positive, not {step:g}")
+        raise reader.error(step_key, f"must be positive, not {step:g}")
     if stop_time is None or "stop" in simulation:  # the file's stop is checked also when --stop-time replaces it
         file_stop = float(reader.number(simulation, "simulation", "stop"))
         _run_steps(reader, "simulation.stop", start, file_stop, step)
@@ -506,4 +530,5 @@ def load_scenario(name: str | Path, stop_time: float | None = None, sets: list[s
     description = data.get("description", "")
     return Scenario(path, text, path.stem, description if isinstance(description, str) else "", start, stop,
                     step, algorithm, slaves, start_values, multiples, connections, columns, interval_steps, file,
-                    changes, seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or [])})
+                    changes, seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or []),
+                     **({"step": step} if step_key == "--step" else {})})
