@@ -32,7 +32,7 @@ def _run(args: argparse.Namespace) -> int:
     from cosim.simulation import run
 
     started = time.perf_counter()
-    scenario = load_scenario(args.scenario, args.stop_time, args.set, args.fmu)
+    scenario = load_scenario(args.scenario, args.stop_time, args.set, args.fmu, args.step)
     for warning in scenario.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     csv_path = Path(args.out) / scenario.record_file
@@ -117,6 +117,44 @@ def _slave_type_info(type_name: str) -> int:
     return 0
 
 
+def _ssp_info(path: Path) -> int:
+    """`cosim info SYSTEM.ssp`: the system's run, components, connections and parameters, as checked."""
+    from cosim.ssp.system_structure import read_system_structure
+
+    system = read_system_structure(path)
+    step = f"step {system.experiment['step']} s" if "step" in system.experiment else "no step (give --step)"
+    stop = "no stop (give --stop-time)" if system.stop is None else f"{system.stop:g} s"
+    print(f"{path}")
+    print(f"  system       {system.name}{f': {system.description}' if system.description else ''}")
+    print(f"  run          {system.start or 0.0:g} .. {stop}, {step}")
+    print(f"\n  components ({len(system.components)})")
+    width = max(len(name) for name in system.components)
+    for name, c in system.components.items():
+        kinds = [k.kind for k in c.connectors.values()]
+        counts = ", ".join(f"{kinds.count(k)} {k}s" for k in dict.fromkeys(kinds))
+        print(f"    {name:<{width}}  {c.source}  {c.interface or 'any'}  {counts or 'no connectors'}")
+    print(f"\n  connections ({len(system.links)})")
+    for link in system.links:
+        mapped = "" if (link.factor, link.offset) == (1.0, 0.0) else f"  (x {link.factor:g} + {link.offset:g})"
+        print(f"    {'.'.join(link.source)} -> {'.'.join(link.target)}{mapped}")
+    parameters = [(f"{name}.{v}", value) for name, c in system.components.items() for v, value in c.start.items()]
+    print(f"\n  parameters ({len(parameters)})")
+    for name, value in parameters:
+        print(f"    {name} = {value!r}")
+    return 0
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from cosim.scenario import load_scenario
+    from cosim.ssp.writer import export_ssp
+
+    scenario = load_scenario(args.scenario, sets=args.set)
+    path = export_ssp(scenario, args.output)
+    print(f"wrote {path} ({len(scenario.slaves)} components, {len(scenario.connections)} connections, "
+          f"{sum(len(v) for v in scenario.start_values.values())} parameters)")
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     from cosim.slaves.fmi_variables import clocks, declared_variables
     from cosim.slaves.fmu_slave import offered_kinds, read_fmu
@@ -124,6 +162,8 @@ def _info(args: argparse.Namespace) -> int:
 
     if args.fmu in registered_types() and not Path(args.fmu).exists():
         return _slave_type_info(args.fmu)
+    if args.fmu.endswith(".ssp"):
+        return _ssp_info(Path(args.fmu))
     description = read_fmu(args.fmu)
     print(f"{args.fmu}")
     print(f"  model        {description.modelName}")
@@ -376,12 +416,16 @@ def parser() -> argparse.ArgumentParser:
     listing.set_defaults(handler=_list)
 
     run = commands.add_parser("run", help="run a scenario and write its CSV and JSON side file",
-                              description="Run a scenario. SCENARIO is a path to a .toml connection file or a "
+                              description="Run a scenario. SCENARIO is a path to a .toml connection file, an "
+                                          ".ssp archive (SSP 1.0, docs/ssp.md) or a "
                                           "bare name looked up as scenarios/NAME.toml. Rows are written as the "
                                           "run goes; Ctrl-C or SIGTERM stops it with every row so far kept.")
     run.lists_slave_types = True
     _scenario_arguments(run, "out")
     run.add_argument("--stop-time", type=float, metavar="T", help="stop at T seconds instead of the file's stop")
+    run.add_argument("--step", type=float, metavar="H",
+                     help="communication step of H seconds instead of the file's (an .ssp not written by cosim "
+                          "has none)")
     run.add_argument("-v", "--verbose", action="store_true",
                      help="show what the FMUs, the solver and the numerics printed during the run (their log)")
     run.add_argument("--fmu", action="append", default=[], metavar="SLAVE=PATH",
@@ -456,12 +500,15 @@ def parser() -> argparse.ArgumentParser:
     _executor_arguments(lifetime)
     lifetime.set_defaults(handler=_lifetime)
 
-    info = commands.add_parser("info", help="show an FMU's kind and variables, or a Python slave type's parameters",
+    info = commands.add_parser("info", help="show an FMU's kind and variables, a Python slave type's parameters, "
+                                            "or what an .ssp holds",
                                description="Show an FMU's FMI version, kind and its inputs, outputs and "
                                            "parameters with causality, unit and start value; or, for a Python "
-                                           "slave type, its parameters with kind, default, range and unit.")
+                                           "slave type, its parameters with kind, default, range and unit; or, "
+                                           "for an .ssp archive, its run, components, connections and "
+                                           "parameters (checked as cosim run checks them).")
     info.lists_slave_types = True
-    info.add_argument("fmu", metavar="FMU|TYPE")
+    info.add_argument("fmu", metavar="FMU|TYPE|SSP")
     info.add_argument("--all", action="store_true", help="also show local variables (states, derivatives)")
     info.set_defaults(handler=_info)
 
@@ -479,6 +526,19 @@ def parser() -> argparse.ArgumentParser:
     compare.add_argument("--map", action="append", default=[], metavar="A_COLUMN=REFERENCE_COLUMN",
                          help="compare these two columns (repeatable)")
     compare.set_defaults(handler=_compare)
+
+    export = commands.add_parser(
+        "export-ssp", help="write a scenario's FMUs, start values and connections as an SSP 1.0 archive",
+        description="Write SCENARIO as an .ssp archive that another SSP tool can load: every FMU slave a "
+                    "component with its FMU embedded, its start values a parameter set (.ssv), the connections "
+                    "with their factor and offset, the start and stop time; cosim's step, algorithm and record "
+                    "list in an annotation that cosim run reads back. Python slaves and [[changes]] have no SSP "
+                    "form: a scenario holding them is refused.")
+    export.add_argument("scenario", metavar="SCENARIO")
+    export.add_argument("-o", "--output", type=Path, required=True, metavar="FILE.ssp")
+    export.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
+                        help="override a start value before writing (repeatable)")
+    export.set_defaults(handler=_export_ssp)
 
     build = commands.add_parser("build-fmu", help="export a Modelica model as a Model Exchange or Co-Simulation FMU",
                                 description="Parse and flatten MODEL from MODELICA_FILE with pymoca, solve its "

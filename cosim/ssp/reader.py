@@ -88,9 +88,10 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
         record = {"variables": experiment["record"], "interval": _number(system, experiment.get(
             "interval", str(step or simulation["step"])), "interval"), "file": experiment.get("file", f"{system.path.stem}.csv")}
     else:
-        outputs = [f"{n}.{c.name}" for n, component in system.components.items()
+        outputs = [(f"{n}.{c.name}", c.place) for n, component in system.components.items()
                    for c in component.connectors.values() if c.kind == "output"]
-        record = {"variables": outputs} if outputs else {}
+        record = {"variables": [column for column, _ in outputs]} if outputs else {}
+        places.update({f"record.variables[{i}]": place for i, (_, place) in enumerate(outputs)})
     data = {"description": system.description, "simulation": simulation, "slaves": slaves,
             "connections": connections, "record": record}
     return data, places
