@@ -27,6 +27,16 @@ UNITS = """<ssd:Units>
     <ssc:Unit name="s"><ssc:BaseUnit s="1"/></ssc:Unit>
   </ssd:Units>"""
 
+def _consumer(name: str, source: str, unit: str) -> str:
+    """A gain component whose input is in `unit`."""
+    return f"""      <ssd:Component name="{name}" source="{source}">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real unit="{unit}"/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>"""
+
+
 # a: y = k u with k = 5 from resources/a.ssv and u = 3 inline, so y = 15 V; x = the integral of u, 3 t degC.
 # b.u in kV takes a.y converted (0.015 kV) then transformed: 10 * 0.015 + 1 = 1.15, so b.y = 2 * 1.15 = 2.3.
 # c.u in K takes a.x converted: 3 t + 273.15, so c.y = 2 (3 t + 273.15). c's FMU lies beside the archive.
@@ -53,18 +63,8 @@ SSD = f"""<?xml version="1.0" encoding="UTF-8"?>
           </ssd:ParameterBinding>
         </ssd:ParameterBindings>
       </ssd:Component>
-      <ssd:Component name="b" source="resources/gain.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="kV"/></ssd:Connector>
-          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
-        </ssd:Connectors>
-      </ssd:Component>
-      <ssd:Component name="c" source="gain.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="K"/></ssd:Connector>
-          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
-        </ssd:Connectors>
-      </ssd:Component>
+{_consumer("b", "resources/gain.fmu", "kV")}
+{_consumer("c", "gain.fmu", "K")}
     </ssd:Elements>
     <ssd:Connections>
       <ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u">
@@ -139,10 +139,8 @@ MISTAKES = [  # (what is replaced, by what, the element's path, the problem)
      "does not conform to SSP 1.0: Element 'ssd:Connector': The attribute 'kind' is required but missing"),
     ('source="gain.fmu"', 'source="missing.fmu"', "/ssd:System/ssd:Elements/ssd:Component[3]",
      "source 'missing.fmu' is neither in the archive nor a file at"),
-    ('<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>\n        </ssd:Connectors>\n      '
-     '</ssd:Component>\n      <ssd:Component name="c"',
-     '<ssd:Connector name="yy" kind="output"><ssc:Real/></ssd:Connector>\n        </ssd:Connectors>\n      '
-     '</ssd:Component>\n      <ssd:Component name="c"',
+    ('unit="kV"/></ssd:Connector>\n          <ssd:Connector name="y"',
+     'unit="kV"/></ssd:Connector>\n          <ssd:Connector name="yy"',
      "/ssd:System/ssd:Elements/ssd:Component[2]/ssd:Connectors/ssd:Connector[2]",
      "has no variable 'yy' (did you mean 'y'?)"),
     ('<ssv:Parameter name="u">', '<ssv:Parameter name="y">',
