@@ -164,7 +164,8 @@ def test_a_mistake_in_a_parameter_file_names_its_element(fmi2_cs_fmu, tmp_path, 
     path = _archive(tmp_path, fmi2_cs_fmu, ssv=SSV.replace('name="k"', 'name="kk"'))
     assert main(["run", str(path), "--step", "0.1", "--out", str(tmp_path / "out"), "--no-progress"]) == 2
     assert capsys.readouterr().err.startswith(
-        f"error: {path}: resources/a.ssv: /ssv:Parameters/ssv:Parameter: slave 'a' (FMU ")
+        f"error: {path}: resources/a.ssv: /ssv:Parameters/ssv:Parameter: slave 'a' (FMU resources/gain.fmu) has no "
+        f"variable 'kk' (did you mean 'k'?)")
 
 
 def test_no_step_is_one_line_saying_what_to_give(fmi2_cs_fmu, tmp_path, capsys):

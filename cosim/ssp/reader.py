@@ -28,11 +28,14 @@ class _SspPlaces(TomlReader):
     """The scenario checks' reader: a key of the tables built from the SSD is reported as the element that
     gave it ('connections[2].to' as '/ssd:System/ssd:Connections/ssd:Connection[3]')."""
 
-    def __init__(self, path: Path, places: dict[str, str]):
+    def __init__(self, path: Path, places: dict[str, str], system: SystemStructure):
         super().__init__(path)
         self.places = places
+        self.sources = {shown_path(c.fmu, 50): c.source for c in system.components.values()}
 
     def error(self, key: str, problem: str) -> ScenarioError:
+        for extracted, source in self.sources.items():  # an FMU by its source, not by its extracted copy's path
+            problem = problem.replace(f"(FMU {extracted}", f"(FMU {source}")
         known = [k for k in self.places if key == k or key.startswith(k + ".") or key.startswith(k + " ")]
         if not known or key in self.overridden:
             return super().error(key, problem)
@@ -58,7 +61,7 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
     if system.stop is not None:
         simulation["stop"] = system.stop
     elif stop_time is None:
-        raise ScenarioError(shown_path(system.path, 100), system.experiment_place,
+        raise ScenarioError(shown_path(system.path, 100), system.times_place,
                             "no stop time: ssd:DefaultExperiment has no stopTime; give --stop-time")
     if step is None and "step" not in experiment:
         raise ScenarioError(shown_path(system.path, 100), system.experiment_place,
@@ -66,7 +69,8 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
                             f"cosim:Experiment step in an ssc:Annotation of type 'org.cosim'")
     if "step" in experiment:
         simulation["step"] = _number(system, experiment["step"], "step")
-    places = {"simulation": system.experiment_place, "record": system.experiment_place}
+    places = {"simulation": system.experiment_place, "simulation.start": system.times_place,
+              "simulation.stop": system.times_place, "record": system.experiment_place}
     slaves = {}
     for name, component in system.components.items():
         spec = {"fmu": str(component.fmu), "start": dict(component.start)}
@@ -119,7 +123,7 @@ def load_ssp(path: Path, stop_time: float | None = None, sets: list[str] | None 
     """The Scenario of the .ssp at `path`, with the CLI's overrides (--stop-time, --set, --fmu, --step)."""
     system = read_system_structure(path)
     data, places = _tables(system, stop_time, step)
-    reader = _SspPlaces(path, places)
+    reader = _SspPlaces(path, places, system)
     scenario = build_scenario(reader, system.text, data, stop_time, sets, fmus, step)
     _check_connectors(system, scenario)
     return scenario

@@ -90,7 +90,8 @@ class SystemStructure:
     start: float | None
     stop: float | None
     experiment: dict[str, object]  # cosim's annotation: step, algorithm, interval, file (text), record (a list)
-    experiment_place: str
+    times_place: str  # where the start and stop are (ssd:DefaultExperiment), or would be
+    experiment_place: str  # where cosim's annotation is, or else times_place
 
 
 class _Archive:
@@ -340,10 +341,10 @@ def _system(archive: _Archive, text: str, root: etree._Element) -> SystemStructu
     experiment, annotation = _annotation(default, "Experiment") if default is not None else ({}, None)
     if annotation is not None and annotation.find("cosim:Record", NS) is not None:
         experiment["record"] = [r.get("variable") for r in annotation.findall("cosim:Record", NS)]
-    where = annotation if annotation is not None else default if default is not None else root
+    times_place = _place(SSD, default) if default is not None else SSD
     description = system.get("description") or root.get("description") or ""
     return SystemStructure(archive.path, text, root.get("name"), description, components, links, units, *times,
-                           experiment, _place(SSD, where) if where is not root else SSD)
+                           experiment, times_place, _place(SSD, annotation) if annotation is not None else times_place)
 
 
 def read_system_structure(path: Path) -> SystemStructure:
