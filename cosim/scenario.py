@@ -530,5 +530,6 @@ def build_scenario(reader: TomlReader, text: str, data: dict, stop_time: float |
     description = data.get("description", "")
     return Scenario(path, text, path.stem, description if isinstance(description, str) else "", start, stop,
                     step, algorithm, slaves, start_values, multiples, connections, columns, interval_steps, file,
-                    changes, seeds, warnings, {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or []),
+                    changes, seeds, warnings,
+                    {"stop_time": stop_time, "set": list(sets or []), "fmu": list(fmus or []),
                      **({"step": step} if step_key == "--step" else {})})

@@ -19,8 +19,6 @@ from cosim.slaves.base import Causality
 from cosim.ssp.system_structure import SystemStructure, read_system_structure
 from cosim.toml_reader import TomlReader, finite
 
-SLAVE_SETTINGS = ("tolerance", "step_multiple", "isolate")  # of cosim's component annotation
-_SETTING_TYPES = {"tolerance": float, "step_multiple": int, "isolate": lambda text: text == "true"}
 _CAUSALITIES = {"input": Causality.INPUT, "output": Causality.OUTPUT, "parameter": Causality.PARAMETER}
 
 
@@ -42,14 +40,14 @@ class _SspPlaces(TomlReader):
         return ScenarioError(shown_path(self.path, 100), self.places[max(known, key=len)], problem)
 
 
-def _number(system: SystemStructure, text: str, name: str, convert=float):
+def _number(system: SystemStructure, place: str, text: str, name: str, convert: type = float):
+    """An annotation's number, or an error at `place`."""
     try:
         value = convert(text)
     except ValueError:
         value = None
     if value is None or not finite(value):
-        raise ScenarioError(shown_path(system.path, 100), system.experiment_place,
-                            f"{name} must be a finite number, not {shown(text)}")
+        raise ScenarioError(shown_path(system.path, 100), place, f"{name} must be a finite number, not {shown(text)}")
     return value
 
 
@@ -65,10 +63,10 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
                             "no stop time: ssd:DefaultExperiment has no stopTime; give --stop-time")
     if step is None and "step" not in experiment:
         raise ScenarioError(shown_path(system.path, 100), system.experiment_place,
-                            f"no communication step (SSP 1.0 has no place for one): give --step, or a "
-                            f"cosim:Experiment step in an ssc:Annotation of type 'org.cosim'")
+                            "no communication step (SSP 1.0 has no place for one): give --step, or a "
+                            "cosim:Experiment step in an ssc:Annotation of type 'org.cosim'")
     if "step" in experiment:
-        simulation["step"] = _number(system, experiment["step"], "step")
+        simulation["step"] = _number(system, system.experiment_place, experiment["step"], "step")
     places = {"simulation": system.experiment_place, "simulation.start": system.times_place,
               "simulation.stop": system.times_place, "record": system.experiment_place}
     slaves = {}
@@ -76,10 +74,11 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
         spec = {"fmu": str(component.fmu), "start": dict(component.start)}
         if component.interface:
             spec["interface"] = component.interface
-        for setting in SLAVE_SETTINGS:
+        for setting, convert in (("tolerance", float), ("step_multiple", int)):
             if setting in component.settings:
-                spec[setting] = _number(system, component.settings[setting], setting, _SETTING_TYPES[setting]) \
-                    if setting != "isolate" else _SETTING_TYPES[setting](component.settings[setting])
+                spec[setting] = _number(system, component.place, component.settings[setting], setting, convert)
+        if "isolate" in component.settings:
+            spec["isolate"] = component.settings["isolate"] == "true"
         slaves[name] = spec
         places[f"slaves.{name}"] = component.place
         places.update({f"slaves.{name}.start.{v}": where for v, where in component.start_places.items()})
@@ -89,8 +88,10 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
                             "offset": link.offset})
         places[f"connections[{i}]"] = link.place
     if "record" in experiment:
-        record = {"variables": experiment["record"], "interval": _number(system, experiment.get(
-            "interval", str(step or simulation["step"])), "interval"), "file": experiment.get("file", f"{system.path.stem}.csv")}
+        interval = _number(system, system.experiment_place, experiment.get("interval", str(step or simulation["step"])),
+                           "interval")
+        record = {"variables": experiment["record"], "interval": interval,
+                  "file": experiment.get("file", f"{system.path.stem}.csv")}
     else:
         outputs = [(f"{n}.{c.name}", c.place) for n, component in system.components.items()
                    for c in component.connectors.values() if c.kind == "output"]

@@ -16,6 +16,7 @@ is kept in annotations of type ANNOTATION, which other tools skip.
 
 from __future__ import annotations
 
+import functools
 import posixpath
 import re
 import zipfile
@@ -94,6 +95,12 @@ class SystemStructure:
     experiment_place: str  # where cosim's annotation is, or else times_place
 
 
+@functools.cache
+def _schema(name: str) -> etree.XMLSchema:
+    """One of SSP 1.0's schemas, compiled once."""
+    return etree.XMLSchema(file=str(SCHEMAS / name))
+
+
 class _Archive:
     """The open archive and the errors that name it."""
 
@@ -105,7 +112,7 @@ class _Archive:
     def error(self, place: str, problem: str) -> ScenarioError:
         return ScenarioError(shown_path(self.path, 100), place, problem)
 
-    def xml(self, member: str, schema: str, place: str) -> etree._Element:
+    def xml(self, member: str, schema: str) -> etree._Element:
         """A member parsed and valid by `schema`; an error at the first element the schema rejects."""
         info = self.zip.getinfo(member)
         if info.file_size > MAX_FILE_BYTES:
@@ -115,7 +122,7 @@ class _Archive:
             root = etree.fromstring(self.zip.read(member), parser)
         except etree.XMLSyntaxError as error:
             raise self.error(member, f"not well-formed XML: {shown(str(error), 120, quote=False)}") from None
-        validator = etree.XMLSchema(file=str(SCHEMAS / schema))
+        validator = _schema(schema)
         if not validator.validate(root):
             entry = validator.error_log[0]
             found = root.getroottree().xpath(entry.path, namespaces={k: v for k, v in root.nsmap.items() if k})
@@ -238,8 +245,8 @@ def _bindings(archive: _Archive, element: etree._Element, units: dict[str, Unit]
             if member is None:
                 raise archive.error(place, f"source '{binding.get('source')}': a parameter set must be in the "
                                            f"archive")
-            yield from _parameter_set(archive, member, archive.xml(member, "SystemStructureParameterValues.xsd",
-                                                                   place), units, prefix)
+            yield from _parameter_set(archive, member, archive.xml(member, "SystemStructureParameterValues.xsd"),
+                                      units, prefix)
         for inline in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
             yield from _parameter_set(archive, SSD, inline, units, prefix)
 
@@ -359,6 +366,6 @@ def read_system_structure(path: Path) -> SystemStructure:
         reader = _Archive(path, archive)
         if SSD not in reader.members:
             raise reader.error("", f"holds no {SSD} at its root{did_you_mean(SSD, reader.members)}")
-        root = reader.xml(SSD, "SystemStructureDescription.xsd", SSD)
+        root = reader.xml(SSD, "SystemStructureDescription.xsd")
         text = archive.read(SSD).decode("utf-8", errors="replace")
         return _system(reader, text, root)
