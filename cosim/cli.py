@@ -118,7 +118,8 @@ def _slave_type_info(type_name: str) -> int:
 
 
 def _ssp_info(path: Path) -> int:
-    """`cosim info SYSTEM.ssp`: the system's run, components, connections and parameters, as checked."""
+    """`cosim info SYSTEM.ssp`: the system's run, components, connections and parameters, checked against
+    SSP 1.0 (the FMUs are not opened: that is the run's check)."""
     from cosim.ssp.system_structure import read_system_structure
 
     system = read_system_structure(path)
@@ -506,7 +507,8 @@ def parser() -> argparse.ArgumentParser:
                                            "parameters with causality, unit and start value; or, for a Python "
                                            "slave type, its parameters with kind, default, range and unit; or, "
                                            "for an .ssp archive, its run, components, connections and "
-                                           "parameters (checked as cosim run checks them).")
+                                           "parameters, checked against SSP 1.0 (cosim run also checks them "
+                                           "against the FMUs' variables).")
     info.lists_slave_types = True
     info.add_argument("fmu", metavar="FMU|TYPE|SSP")
     info.add_argument("--all", action="store_true", help="also show local variables (states, derivatives)")

@@ -143,6 +143,9 @@ MISTAKES = [  # (what is replaced, by what, the element's path, the problem)
      'unit="kV"/></ssd:Connector>\n          <ssd:Connector name="yy"',
      "/ssd:System/ssd:Elements/ssd:Component[2]/ssd:Connectors/ssd:Connector[2]",
      "has no variable 'yy' (did you mean 'y'?)"),
+    ('<ssd:Connector name="u" kind="input"><ssc:Real/>', '<ssd:Connector name="u" kind="output"><ssc:Real/>',
+     "/ssd:System/ssd:Elements/ssd:Component[1]/ssd:Connectors/ssd:Connector[1]",
+     "connector 'u' is declared output but the FMU's variable is input"),
     ('<ssv:Parameter name="u">', '<ssv:Parameter name="y">',
      "/ssd:System/ssd:Elements/ssd:Component[1]/ssd:ParameterBindings/ssd:ParameterBinding[2]/ssd:ParameterValues/"
      "ssv:ParameterSet/ssv:Parameters/ssv:Parameter", "an output cannot be given a start value"),
