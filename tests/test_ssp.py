@@ -137,6 +137,10 @@ MISTAKES = [  # (what is replaced, by what, the element's path, the problem)
     ('<ssd:Connector name="u" kind="input"><ssc:Real unit="kV"/>', '<ssd:Connector name="u"><ssc:Real unit="kV"/>',
      "/ssd:System/ssd:Elements/ssd:Component[2]/ssd:Connectors/ssd:Connector[1]",
      "does not conform to SSP 1.0: Element 'ssd:Connector': The attribute 'kind' is required but missing"),
+    ('kind="output"><ssc:Real unit="V"/>', 'kind="outpt"><ssc:Real unit="V"/>',
+     "/ssd:System/ssd:Elements/ssd:Component[1]/ssd:Connectors/ssd:Connector[2]",
+     "Element 'ssd:Connector', attribute 'kind': [facet 'enumeration'] The value 'outpt' is not an element of the "
+     "set {'input', 'output', 'parameter', 'calculatedParameter', 'inout'}\n"),
     ('source="gain.fmu"', 'source="missing.fmu"', "/ssd:System/ssd:Elements/ssd:Component[3]",
      "source 'missing.fmu' is neither in the archive nor a file at"),
     ('unit="kV"/></ssd:Connector>\n          <ssd:Connector name="y"',

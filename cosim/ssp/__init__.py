@@ -12,5 +12,6 @@ itself, because fmpy's reader
 - does not read ssd:DefaultExperiment, and finds FMUs and parameter files only inside the archive;
 - has no writer.
 `fmpy.ssp.simulation.simulate_ssp` runs FMI 1.0/2.0 Co-Simulation FMUs only, every connection one step late,
-with no unit conversion: cosim runs an SSP's FMUs with its own master instead.
+with no unit conversion and none of the SSD's parameter bindings, and fails on an input connector that no
+connection drives: cosim runs an SSP's FMUs with its own master instead.
 """

@@ -125,10 +125,12 @@ class _Archive:
         validator = _schema(schema)
         if not validator.validate(root):
             entry = validator.error_log[0]
-            found = root.getroottree().xpath(entry.path, namespaces={k: v for k, v in root.nsmap.items() if k})
+            try:
+                found = root.getroottree().xpath(entry.path, namespaces={k: v for k, v in root.nsmap.items() if k})
+            except etree.XPathError:  # a prefix declared below the root: the path as libxml2 gives it
+                found = []
             where = element_path(found[0]) if found and isinstance(found[0], etree._Element) else entry.path
-            message = re.sub(r"\{([^}]*)\}", lambda m: f"{_PREFIXES.get(m.group(1), m.group(0))}:", entry.message)
-            raise self.error(f"{member}: {where}", f"does not conform to SSP 1.0: {message.rstrip('.')}")
+            raise self.error(f"{member}: {where}", f"does not conform to SSP 1.0: {_prefixed(entry.message)}")
         return root
 
     def file(self, source: str, place: str, what: str) -> tuple[str | None, Path]:
@@ -150,6 +152,13 @@ class _Archive:
             raise self.error(place, f"source {shown(source)} is neither in the archive nor a file at "
                                     f"{shown_path(path)}") from None
         return None, path
+
+
+def _prefixed(message: str) -> str:
+    """A schema message with '{namespace}Name' written 'prefix:Name' (other braces, a set of values, kept)."""
+    text = re.sub(r"\{([^}]*)\}", lambda m: f"{_PREFIXES[m.group(1)]}:" if m.group(1) in _PREFIXES else m.group(0),
+                  message)
+    return text.rstrip(".")
 
 
 def element_path(element: etree._Element) -> str:
