@@ -140,3 +140,13 @@ def test_a_column_has_its_declared_unit_or_that_of_the_variable_it_feeds():
     assert scenario.unit_of("plant.w_m") == "rad/s"  # the FMU's declaration
     assert scenario.unit_of("source.va") == "V"  # a generic source: the plant input it drives
     assert scenario.unit_of("plant.nothing") == ""
+
+
+def test_a_connection_takes_a_factor_and_an_offset_and_step_can_be_overridden(tmp_path):
+    text = GOOD.replace('to = "plant.va"', 'to = "plant.va"\nfactor = 2.0\noffset = -0.5')
+    scenario = load_scenario(write(tmp_path, text), step=0.02)
+    assert [str(c) for c in scenario.connections][0] == "source.va -> plant.va (x 2 + -0.5)"
+    assert scenario.step == 0.02 and scenario.overrides["step"] == 0.02
+    assert "connections[0].factor: must be a finite number, not 'two'" in \
+        error_of(tmp_path, GOOD.replace('to = "plant.va"', 'to = "plant.va"\nfactor = "two"'))
+    assert "--step: must be positive, not -1" in error_of(tmp_path, GOOD, step=-1.0)
