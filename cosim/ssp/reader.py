@@ -16,7 +16,7 @@ from pathlib import Path
 from cosim.errors import ScenarioError, did_you_mean, shown, shown_path
 from cosim.scenario import Scenario, build_scenario
 from cosim.slaves.base import Causality
-from cosim.ssp.system_structure import SystemStructure, read_system_structure
+from cosim.ssp.system_structure import SSD, SystemStructure, read_system_structure
 from cosim.toml_reader import TomlReader, finite
 
 _CAUSALITIES = {"input": Causality.INPUT, "output": Causality.OUTPUT, "parameter": Causality.PARAMETER}
@@ -68,7 +68,8 @@ def _tables(system: SystemStructure, stop_time: float | None, step: float | None
     if "step" in experiment:
         simulation["step"] = _number(system, system.experiment_place, experiment["step"], "step")
     places = {"simulation": system.experiment_place, "simulation.start": system.times_place,
-              "simulation.stop": system.times_place, "record": system.experiment_place}
+              "simulation.stop": system.times_place, "record": system.experiment_place,
+              "connections": f"{SSD}: /ssd:System/ssd:Connections"}  # an algebraic loop
     slaves = {}
     for name, component in system.components.items():
         spec = {"fmu": str(component.fmu), "start": dict(component.start)}
