@@ -1,0 +1,86 @@
+"""A registered Python slave exported as a Co-Simulation FMU: FMI 3.0 with pythonfmu3, FMI 2.0 with pythonfmu.
+
+The FMU holds a five-line script whose class mixes cosim.export.slave_facade.SlaveFacade into the library's
+slave class, and resources/slave.json with the slave type and the parameter values given (checked here, as a
+scenario's are); everything else, the variables included, comes from the slave's declarations when the FMU is
+loaded. Running it needs a Python with this cosim installed (the FMU embeds no interpreter). The builders'
+model description is checked with fmpy.validation before the FMU is moved to its place.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from cosim import __version__
+from cosim.errors import CosimError, ExportError, shown_path
+from cosim.export.slave_facade import CONFIGURATION
+from cosim.slaves.python_slave import slave_class
+
+FMI_VERSIONS = (3, 2)
+_LIBRARY = {3: ("pythonfmu3", "Fmi3Slave"), 2: ("pythonfmu", "Fmi2Slave")}
+_SCRIPT = '''"""The FMU's slave: cosim's {type_name} behind pythonfmu (see cosim.export.slave_facade)."""
+
+from {library} import {base}
+
+from cosim.export.slave_facade import SlaveFacade
+
+
+class CosimSlave(SlaveFacade, {base}):
+    fmi_version = {version}
+{keep_alive}'''
+#: pythonfmu 0.7.0's loader (FMI 2.0) releases one reference to this module's globals that it does not own at
+#: every instantiation (findClass: Py_DECREF of PyModule_GetDict's borrowed dict), which frees them after the
+#: first: a second instance in the process fails ("module has no attribute 'CosimSlave'", PythonFMU issue #228)
+#: and the process may crash at exit. The script holds enough references for as many instances per process.
+_FMI2_KEEP_ALIVE = """
+_INSTANCES_PER_PROCESS = [globals()] * 100_000  # see cosim.export.slave_fmu._FMI2_KEEP_ALIVE
+"""
+
+
+def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_version: int = 3) -> Path:
+    """Write the Python slave `type_name` with these parameter values (the rest at their defaults) as an FMU
+    at `output`; a wrong type or value is a CosimError (a ParameterError names the parameter)."""
+    if fmi_version not in FMI_VERSIONS:
+        raise CosimError(f"FMI version {fmi_version} is not one of {', '.join(map(str, FMI_VERSIONS))}")
+    cls = slave_class(type_name)
+    cls(type_name.replace("-", "_"), **_absolute_paths(cls, parameters))  # checks every value before building
+    library, base = _LIBRARY[fmi_version]
+    from importlib import import_module
+
+    builder = import_module(f"{library}.builder").FmuBuilder
+    output = Path(output)
+    with tempfile.TemporaryDirectory(prefix="cosim-export-") as folder:
+        folder = Path(folder)
+        script = folder / f"cosim_slave_fmi{fmi_version}.py"  # one module name per FMI version (the facade's docstring)
+        script.write_text(_SCRIPT.format(type_name=type_name, library=library, base=base, version=fmi_version,
+                                         keep_alive=_FMI2_KEEP_ALIVE if fmi_version == 2 else ""),
+                          encoding="utf-8")
+        configuration = folder / CONFIGURATION
+        configuration.write_text(json.dumps({"cosim": __version__, "type": type_name,
+                                             "parameters": _absolute_paths(cls, parameters)}, indent=1),
+                                 encoding="utf-8")
+        built = builder.build_FMU(script, dest=folder / "built", project_files=[configuration])
+        _validate(built)
+        try:
+            output.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(built, output)
+        except OSError as error:
+            raise CosimError(f"cannot write {shown_path(output)}: {error.strerror or error}") from None
+    return output
+
+
+def _absolute_paths(cls, parameters: dict) -> dict:
+    """File parameters given relative to the working directory, made absolute: the FMU runs elsewhere."""
+    return {name: str(Path(value).resolve()) if getattr(cls.parameter(name), "kind", "") == "path" and
+            isinstance(value, str) and value and "\0" not in value else value for name, value in parameters.items()}
+
+
+def _validate(fmu: Path) -> None:
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(str(fmu))
+    if problems:
+        raise ExportError(f"the exported FMU is not valid: {'; '.join(problems)}")
