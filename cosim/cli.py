@@ -1,4 +1,5 @@
-"""The `cosim` command: run scenarios, inspect FMUs, compare results, export Modelica models as FMUs.
+"""The `cosim` command: run scenarios, inspect FMUs, compare results, export Modelica models and Python slaves
+as FMUs.
 
 Every error the user can cause is one line on stderr and a non-zero exit code, never a traceback.
 """
@@ -333,6 +334,27 @@ def _build_fmu(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_slave(args: argparse.Namespace) -> int:
+    from cosim.export.slave_fmu import export_slave
+    from cosim.scenario import parse_value
+    from cosim.slaves.parameters import ParameterError
+
+    parameters = {}
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise CosimError(f"--set {shown(item, quote=False)}: expected NAME=VALUE")
+        parameters[name] = parse_value(text)
+    started = time.perf_counter()
+    try:
+        path = export_slave(args.type, parameters, args.output, args.fmi)
+    except ParameterError as error:
+        raise CosimError(f"--set {error.parameter}: {error.problem}") from None
+    print(f"wrote {path} ({args.type} as an FMI {args.fmi}.0 Co-Simulation FMU, validated) in "
+          f"{time.perf_counter() - started:.1f} s; it runs where a Python has cosim {__version__} installed")
+    return 0
+
+
 def _scenario_arguments(command: argparse.ArgumentParser, default_out: str) -> None:
     """The argument and options every command that runs a scenario shares."""
     command.add_argument("scenario", metavar="SCENARIO")
@@ -493,6 +515,20 @@ def parser() -> argparse.ArgumentParser:
     build.add_argument("--interface", choices=INTERFACES, default=INTERFACES[0],
                        help="model-exchange (default; the master integrates it) or co-simulation (it steps itself)")
     build.set_defaults(handler=_build_fmu)
+
+    export = commands.add_parser(
+        "export-slave", help="export a Python slave type as a Co-Simulation FMU for other FMI masters",
+        description="Write the Python slave TYPE as an FMI 3.0 (pythonfmu3) or 2.0 (pythonfmu) Co-Simulation FMU "
+                    "whose class delegates to cosim's slave: its parameters become FMU parameters (the --set "
+                    "values their start values), its inputs and outputs FMU variables with their units and "
+                    "descriptions. The FMU embeds no interpreter: it runs in a Python with this cosim installed.")
+    export.lists_slave_types = True
+    export.add_argument("type", metavar="TYPE", help="a Python slave type (cosim info TYPE: its parameters)")
+    export.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a parameter's value (repeatable), e.g. --set na=3 --set dead_zone=[100,155]")
+    export.add_argument("--fmi", type=int, choices=(3, 2), default=3, help="FMI 3.0 (default) or 2.0")
+    export.add_argument("-o", "--output", type=Path, required=True, metavar="FILE.fmu")
+    export.set_defaults(handler=_export_slave)
     return main
 
 

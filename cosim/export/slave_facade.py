@@ -108,7 +108,7 @@ class SlaveFacade:
         self.modelName = self.type_name.replace("-", "_")
         self.description = f"cosim Python slave '{self.type_name}' ({type(self.slave).__name__})"
         self.values = dict(vars(self.slave.parameters))
-        self.changed = False
+        self.changed, self.failure = False, None  # failure: the first error of a call, reported by the next step
         self.start_time, self.stop_time = 0.0, None
         self.parameters = {fmu_name(p, self.slave.variables): p
                            for p in fmu_parameters(self.slave.PARAMETERS, self.values)}
@@ -208,10 +208,19 @@ class SlaveFacade:
         return parameter.declaration.unit if parameter else self.slave.variable(name).unit
 
     # -- the life cycle -----------------------------------------------------------------------------------
+    # No exception may leave an FMI call: pythonfmu's loaders free the Python instance when one does and again
+    # when the instance is freed (handle_py_exception, then the destructor), which corrupts the interpreter
+    # that loaded the FMU (cosim's, a test run's). A failure is logged and kept instead, and the next step
+    # (the first call whose status pythonfmu passes on) reports it as an error: a failed initialization fails
+    # the first step, with the message. pythonfmu's FMI 2.0 step can only be discarded (False), which masters
+    # read as the FMU ending the run (fmi2Terminated): there the error is in the FMU's log only.
     def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
         self.start_time, self.stop_time = start_time, stop_time
 
     def enter_initialization_mode(self):
+        self._attempt(self._enter_initialization)
+
+    def _enter_initialization(self) -> None:
         if self.changed:
             self._rebuild()
         self.slave.setup(self.start_time, float("inf") if self.stop_time is None else self.stop_time, {})
@@ -229,17 +238,36 @@ class SlaveFacade:
         self.slave, self.changed = slave, False
 
     def exit_initialization_mode(self):
-        self.slave.start()
+        self._attempt(self.slave.start)
 
     def do_step(self, current_time: float, step_size: float):
-        try:
-            self.slave.do_step(current_time, step_size)
-        except Terminated:
-            if self.fmi_version == 2:
-                return False  # pythonfmu has no fmi2Terminated status: the step is discarded
-            return self._library().Fmi3StepResult(terminateSimulation=True)
-        self.time = current_time + step_size
+        if self.failure is None:
+            try:
+                self.slave.do_step(current_time, step_size)
+                self.time = current_time + step_size
+            except Terminated:
+                if self.fmi_version == 2:
+                    return False  # pythonfmu has no fmi2Terminated status: the step is discarded
+                return self._library().Fmi3StepResult(terminateSimulation=True)
+            except Exception as error:
+                self._failed(error)
+        if self.failure is not None:
+            return self._library().Fmi3StepResult(status=self._status().error) if self.fmi_version == 3 else False
         return True
 
     def terminate(self):
-        self.slave.terminate()
+        self._attempt(self.slave.terminate)
+
+    def _status(self):
+        return getattr(importlib.import_module(f"{self._library().__name__}.enums"), f"Fmi{self.fmi_version}Status")
+
+    def _attempt(self, call) -> None:
+        if self.failure is None:
+            try:
+                call()
+            except Exception as error:
+                self._failed(error)
+
+    def _failed(self, error: Exception) -> None:
+        self.failure = str(error) if isinstance(error, CosimError) else f"{type(error).__name__}: {error}"
+        self.log(f"slave '{self.instance_name}': {self.failure}", self._status().error)

@@ -68,7 +68,7 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
             output.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(built, output)
         except OSError as error:
-            raise CosimError(f"cannot write {shown_path(output)}: {error.strerror or error}") from None
+            raise CosimError(f"-o {shown_path(output)}: cannot write it ({error.strerror or error})") from None
     return output
 
 
