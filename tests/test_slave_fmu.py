@@ -10,6 +10,7 @@ instantiation in a process is what fails without the exporter's workaround (cosi
 from __future__ import annotations
 
 import tomllib
+import zipfile
 
 import pytest
 import tomli_w
@@ -110,6 +111,20 @@ def test_a_parameter_set_on_the_fmu_rebuilds_the_slave_unless_it_changes_its_var
         if version == 3 else pytest.raises(Terminated)
     with refused:
         flc.do_step(0.0, 0.005)
+    flc.terminate()
+
+
+def test_an_fmu_of_another_cosim_version_fails_its_instantiation(exported, tmp_path):
+    version, fmus = exported
+    other = tmp_path / "other.fmu"
+    with zipfile.ZipFile(fmus["flc"]) as source, zipfile.ZipFile(other, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            target.writestr(item, data.replace(b'"cosim": "', b'"cosim": "0.0.0-') if
+                            item.filename == "resources/slave.json" else data)
+    flc = open_fmu(other, "flc")
+    with pytest.raises(CosimError, match="exported by cosim 0.0.0-" if version == 3 else "instantiate failed"):
+        flc.setup(0.0, 1.0, {})
     flc.terminate()
 
 
