@@ -103,8 +103,8 @@ class SlaveFacade:
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         configuration = read_configuration(self.resources)
-        self.type_name, self.given = configuration["type"], configuration["parameters"]
-        self.slave = self._build(self.given)
+        self.type_name = configuration["type"]
+        self.slave = self._build(configuration["parameters"])
         self.modelName = self.type_name.replace("-", "_")
         self.description = f"cosim Python slave '{self.type_name}' ({type(self.slave).__name__})"
         self.values = dict(vars(self.slave.parameters))
