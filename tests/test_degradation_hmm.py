@@ -135,3 +135,25 @@ def test_fit_refuses_what_it_cannot_learn(lives):
         fit_hmm(sequences, states=1000)
     with pytest.raises(ValueError, match="must end at its failure, AS = 1"):
         fit_hmm([s[:-1] for s in sequences])
+
+
+def test_substates_tie_each_levels_emission_and_jumps_and_narrow_the_life(lives):
+    """k sub-states per level: one emission and one jump pmf per level (pooled M-step), the level as the DS, and a
+    sojourn of up to k geometric times, so the learnt life spreads less than with one state per level."""
+    sequences = [life.adaptive_space for life in lives["training"]]
+    single, tied = (fit_hmm(sequences, states=10, max_jump=k, substates=k, seed=SEED) for k in (1, 3))
+    assert tied.states == 9 * 3 + 1 and tied.metadata["levels"] == 10 and tied.failed.sum() == 1
+    assert np.array_equal(tied.ds_of_state, np.append(np.arange(27) // 3, 9))
+    for level in range(9):
+        rows = np.arange(3 * level, 3 * level + 3)
+        assert np.all(tied.emission[rows] == tied.emission[rows[0]])
+        if rows[-1] + 3 < tied.states - 1:  # rows whose jumps are not clipped at the failed state
+            jumps = np.array([tied.transmat[r, r:r + 4] for r in rows])
+            assert np.allclose(jumps, jumps[0], atol=1e-12)
+    spread = {}
+    for name, hmm in (("single", single), ("tied", tied)):
+        pmf = hmm.rul_pmf_by_state[0]
+        cycles = np.arange(len(pmf))
+        spread[name] = np.sqrt(pmf @ (cycles - pmf @ cycles) ** 2) / (pmf @ cycles)
+    assert spread["tied"] < 0.8 * spread["single"], spread
+    assert abs(tied.expected_cycles_to_failure() / single.expected_cycles_to_failure() - 1) < 0.05

@@ -16,6 +16,14 @@ Emission models (the free 100 x 100 table of a 100-state HMM has more parameters
 Fewer hidden states than the truth's 100 is the third lever; held-out log-likelihood picks among them
 (`cosim/studies/synthetic_prognostics.py`), and the defaults are its choice.
 
+Sojourns: a state of a first-order chain is left after a geometric time, whose spread (sd about its mean) is
+wider than that of the true chain's many small steps, so the learnt life is too uncertain. `substates=k` makes
+each of the `states` levels (but the failed one) a series of k hidden sub-states with tied parameters: one
+emission per level and one jump pmf per level (the jump counted in sub-states, so a fast late fault still
+crosses a level within a cycle). A level's sojourn is then a sum of up to k geometric times: the same mean,
+less spread. hmmlearn has no tying of its own: the M-step pools each level's expected statistics
+(`_TiedLevels`), which is the exact maximization of the tied model. The DS a sub-state stands for is its level.
+
 `homogeneous=True` learns the baseline: a chain whose transition probabilities are the same in every state
 (tied in the M-step), so the life is a sum of identical sojourns and cannot accelerate as the fault grows.
 
@@ -52,12 +60,15 @@ MIN_VARIANCE = 0.01
 
 def fit_hmm(sequences: list[np.ndarray], states: int = 50, emission: str = "gaussian", max_jump: int = 2,
             homogeneous: bool = False, alphabet: np.ndarray = ADAPTIVE_SPACE, restarts: int = 2,
-            n_iter: int = 200, tol: float = 1.0, seed: int = 0, mode: str | None = None) -> DegradationHmm:
-    """Baum-Welch on run-to-failure AS sequences (each ending at its failure) -> the degradation HMM."""
+            n_iter: int = 200, tol: float = 1.0, seed: int = 0, mode: str | None = None,
+            substates: int = 1) -> DegradationHmm:
+    """Baum-Welch on run-to-failure AS sequences (each ending at its failure) -> the degradation HMM.
+
+    `states` levels (DS classes, the last the failure), each but the last of `substates` hidden states."""
     if emission not in EMISSIONS:
         raise ValueError(f"no emission model '{emission}' (the models are {', '.join(EMISSIONS)})")
-    if states < 2 or max_jump < 1 or restarts < 1:
-        raise ValueError("an HMM needs >= 2 states, max_jump >= 1 and restarts >= 1")
+    if states < 2 or max_jump < 1 or restarts < 1 or substates < 1:
+        raise ValueError("an HMM needs >= 2 states, max_jump >= 1, restarts >= 1 and substates >= 1")
     sequences = [np.asarray(s) for s in sequences]
     alphabet = np.asarray(alphabet)
     failure = alphabet[0]
@@ -71,22 +82,29 @@ def fit_hmm(sequences: list[np.ndarray], states: int = 50, emission: str = "gaus
     best, best_score, best_restart = None, -np.inf, 0
     for restart in range(restarts):
         segments = [_segmentation(s, states, restart, rng) for s in sequences]
-        model = _initial_model(sequences, segments, states, emission, max_jump, homogeneous, alphabet,
+        model = _initial_model(sequences, segments, states, substates, emission, max_jump, homogeneous, alphabet,
                                n_iter, tol)
         with _quiet_hmmlearn():
             model.fit(observed, lengths)
         score = model.score(observed, lengths)
         if score > best_score:
             best, best_score, best_restart = model, score, restart
-    failed = np.zeros(states, dtype=bool)
-    failed[-1] = True
-    metadata = {"mode": mode, "emission_model": emission, "states": states, "max_jump": max_jump,
+    level = _level_of_state(states, substates)
+    failed = level == states - 1
+    metadata = {"mode": mode, "emission_model": emission, "levels": states, "substates": substates,
+                "states": len(level),
+                "max_jump": max_jump,
                 "homogeneous": homogeneous, "lives": len(sequences), "observations": int(sum(lengths)),
                 "training_log_likelihood": float(best_score), "iterations": int(best.monitor_.iter),
                 "converged": bool(best.monitor_.converged), "restarts": restarts, "best_restart": best_restart,
                 "seed": seed, "hmmlearn": version("hmmlearn")}
     return DegradationHmm(best.startprob_, _renormalized(best.transmat_), _emission_table(best, emission, alphabet),
-                          failed, alphabet, metadata=metadata)
+                          failed, alphabet, ds_of_state=level, metadata=metadata)
+
+
+def _level_of_state(states: int, substates: int) -> np.ndarray:
+    """The level (DS class) of each hidden state: `substates` per level, one for the failed last level."""
+    return np.append(np.arange((states - 1) * substates) // substates, states - 1)
 
 
 @contextmanager
@@ -132,32 +150,34 @@ def _left_right(jump_pmf: np.ndarray, states: int) -> np.ndarray:
     return matrix
 
 
-def _initial_model(sequences, segments, states, emission, max_jump, homogeneous, alphabet, n_iter, tol):
+def _initial_model(sequences, segments, states, substates, emission, max_jump, homogeneous, alphabet, n_iter, tol):
     values = np.concatenate(sequences).astype(float)
     state = np.concatenate(segments)
-    # each state's stay probability from the cycles the segmentation spends in it (the mean jump is
-    # (max_jump + 1) / 2 states); a state no life visited gets one cycle
-    cycles = np.maximum(np.bincount(state, minlength=states)[:-1] / len(sequences), 1.0)
-    stay = 1.0 - 1.0 / cycles / ((max_jump + 1) / 2)
-    common = dict(n_components=states, transmat_prior=TRANSITION_PRIOR, init_params="",
+    level = _level_of_state(states, substates)
+    # each sub-state's stay probability from the cycles the segmentation spends in its level, shared by its
+    # sub-states (the mean jump is (max_jump + 1) / 2 sub-states); a state no life visited gets one cycle
+    cycles = np.maximum(np.bincount(state, minlength=states)[:-1] / len(sequences) / substates, 1.0)
+    stay = (1.0 - 1.0 / cycles / ((max_jump + 1) / 2))[level[:-1]]
+    common = dict(n_components=len(level), transmat_prior=TRANSITION_PRIOR, init_params="",
                   params="tmc" if emission == "gaussian" else "te", n_iter=n_iter, tol=tol, implementation="scaling")
+    tied = homogeneous or substates > 1
     if emission == "gaussian":
-        model = (_HomogeneousGaussianHMM if homogeneous else GaussianHMM)(
-            covariance_type="diag", min_covar=MIN_VARIANCE, **common)
+        model = (_TiedGaussianHMM if tied else GaussianHMM)(covariance_type="diag", min_covar=MIN_VARIANCE, **common)
         seen = np.bincount(state, minlength=states) > 0  # a state no segment reached takes its neighbours' mean
         means = np.array([values[state == k].mean() if seen[k] else np.nan for k in range(states)])
         means[~seen] = np.interp(np.flatnonzero(~seen), np.flatnonzero(seen), means[seen])
-        model.means_ = means[:, None]
-        model.covars_ = np.array([[max(values[state == k].var(), 1.0) if seen[k] else 1.0] for k in range(states)])
+        model.means_ = means[level, None]
+        model.covars_ = np.array([[max(values[state == k].var(), 1.0) if seen[k] else 1.0] for k in level])
     else:
-        model = (_HomogeneousCategoricalHMM if homogeneous else CategoricalHMM)(
+        model = (_TiedCategoricalHMM if tied else CategoricalHMM)(
             n_features=len(alphabet), emissionprob_prior=1.0, **common)
         counts = np.zeros((states, len(alphabet)))
         np.add.at(counts, (state, symbols(values, alphabet)), 1.0)
-        model.emissionprob_ = _failure_observed(counts + 1.0)
-    model.startprob_ = np.eye(states)[0]
-    model.transmat_ = _left_right(np.column_stack([stay] + [(1.0 - stay) / max_jump] * max_jump), states)
-    model.max_jump = max_jump
+        model.emissionprob_ = _failure_observed(counts + 1.0)[level]
+    model.startprob_ = np.eye(len(level))[0]
+    model.transmat_ = _left_right(np.column_stack([stay] + [(1.0 - stay) / max_jump] * max_jump), len(level))
+    model.max_jump, model.level = max_jump, level
+    model.transition_group = np.zeros(len(level) - 1, dtype=int) if homogeneous else level[:-1]
     return model
 
 
@@ -191,25 +211,44 @@ def _renormalized(matrix: np.ndarray) -> np.ndarray:
     return matrix / matrix.sum(axis=1, keepdims=True)
 
 
-class _TiedTransitions:
-    """The M-step ties the transitions: one pmf of the jump 0 .. max_jump for every transient state.
+class _TiedLevels:
+    """The M-step of tied parameters: one emission per level, one jump pmf per transition group.
 
-    The tied pmf is the expected jump counts pooled over the states far enough from the end that no jump is
-    clipped; it is then applied to every transient state, jumps past the end landing on the failed state."""
+    The emission statistics of a level's sub-states are pooled before hmmlearn's M-step, so they all get the
+    level's estimate. A group's jump pmf (jumps 0 .. max_jump, in hidden states) is its rows' expected jump
+    counts pooled (the rows far enough from the end that no jump is clipped, when the group has any), then
+    applied to each of its rows, jumps past the end landing on the failed state. The groups: a level's
+    sub-states (`substates` > 1), or all transient states (`homogeneous`: a chain whose life is a sum of
+    identical sojourns and cannot accelerate as the fault grows)."""
 
     max_jump: int
+    level: np.ndarray  # (n_components,) the level of each hidden state
+    transition_group: np.ndarray  # (n_components - 1,) the group of each transient state's row
 
     def _do_mstep(self, stats):
+        for name in ("post", "obs", "obs**2"):
+            if name in stats:
+                pooled = np.zeros((self.level.max() + 1, *np.shape(stats[name])[1:]))
+                np.add.at(pooled, self.level, stats[name])
+                stats[name] = pooled[self.level]
         super()._do_mstep(stats)
         states = self.n_components
-        rows = np.arange(states - 1 - self.max_jump)
-        counts = np.array([stats["trans"][rows, rows + jump].sum() for jump in range(self.max_jump + 1)])
-        self.transmat_ = _left_right(counts / counts.sum(), states)
+        rows = np.arange(states - 1)
+        targets = rows[:, None] + np.arange(self.max_jump + 1)[None, :]
+        counts = np.where(targets < states, stats["trans"][rows[:, None], np.minimum(targets, states - 1)], 0.0)
+        whole = targets[:, -1] < states - 1
+        groups = self.transition_group.max() + 1
+        pooled, pooled_whole = np.zeros((groups, self.max_jump + 1)), np.zeros((groups, self.max_jump + 1))
+        np.add.at(pooled, self.transition_group, counts)
+        np.add.at(pooled_whole, self.transition_group[whole], counts[whole])
+        has_whole = np.bincount(self.transition_group[whole], minlength=groups) > 0
+        pmf = np.where(has_whole[:, None], pooled_whole, pooled) + (TRANSITION_PRIOR - 1.0)
+        self.transmat_ = _left_right((pmf / pmf.sum(axis=1, keepdims=True))[self.transition_group], states)
 
 
-class _HomogeneousGaussianHMM(_TiedTransitions, GaussianHMM):
+class _TiedGaussianHMM(_TiedLevels, GaussianHMM):
     pass
 
 
-class _HomogeneousCategoricalHMM(_TiedTransitions, CategoricalHMM):
+class _TiedCategoricalHMM(_TiedLevels, CategoricalHMM):
     pass
