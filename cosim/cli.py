@@ -151,7 +151,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
     from cosim.ssp.writer import export_ssp
 
     scenario = load_scenario(args.scenario, sets=args.set)
-    path = export_ssp(scenario, args.output)
+    path = export_ssp(scenario, args.output, args.python_slaves_as_fmus)
     print(f"wrote {path} ({len(scenario.slaves)} components, {len(scenario.connections)} connections, "
           f"{sum(len(v) for v in scenario.start_values.values())} parameters)")
     return 0
@@ -556,12 +556,16 @@ def parser() -> argparse.ArgumentParser:
         description="Write SCENARIO as an .ssp archive that another SSP tool can load: every FMU slave a "
                     "component with its FMU embedded, its start values a parameter set (.ssv), the connections "
                     "with their factor and offset, the start and stop time; cosim's step, algorithm and record "
-                    "list in an annotation that cosim run reads back. Python slaves and [[changes]] have no SSP "
-                    "form: a scenario holding them is refused.")
+                    "list in an annotation that cosim run reads back. Python slaves have no SSP form of their "
+                    "own: --python-slaves-as-fmus exports each as an FMI 3.0 FMU (as cosim export-slave does; "
+                    "running it needs this cosim), otherwise a scenario holding one is refused, as are "
+                    "[[changes]].")
     export.add_argument("scenario", metavar="SCENARIO")
     export.add_argument("-o", "--output", type=Path, required=True, metavar="FILE.ssp")
     export.add_argument("--set", action="append", default=[], metavar="SLAVE.NAME=VALUE",
                         help="override a start value before writing (repeatable)")
+    export.add_argument("--python-slaves-as-fmus", action="store_true",
+                        help="export the Python slaves as FMUs and write them as components too")
     export.set_defaults(handler=_export_ssp)
 
     build = commands.add_parser("build-fmu", help="export a Modelica model as a Model Exchange or Co-Simulation FMU",

@@ -235,6 +235,20 @@ def test_the_open_loop_fmus_written_as_ssp_and_read_back_give_the_same_csv(fmi2_
     assert frame["gain.y"].iloc[-1] == pytest.approx(3.0)
 
 
+def test_multistep_with_its_python_slaves_exported_as_fmus_gives_the_same_csv_through_ssp(tmp_path, capsys):
+    """Issue 16's round trip: all seven Python slaves (reference, ADC, DAC, FLC, identification, fault,
+    monitor) become FMI 3.0 FMUs inside the archive; 3 s cover the first setpoint step at 2 s."""
+    ssp = tmp_path / "multistep.ssp"
+    assert main(["export-ssp", "multistep", "-o", str(ssp), "--python-slaves-as-fmus"]) == 0
+    with zipfile.ZipFile(ssp) as archive:
+        assert sum(name.endswith(".fmu") for name in archive.namelist()) == 8
+    for source, out in (("multistep", "toml"), (str(ssp), "ssp")):
+        assert main(["run", source, "--stop-time", "3", "--out", str(tmp_path / out), "--no-progress"]) == 0
+    csv = (tmp_path / "toml" / "multistep.csv").read_text()
+    assert (tmp_path / "ssp" / "multistep.csv").read_text() == csv
+    assert read_result(tmp_path / "ssp" / "multistep.csv")["flc.code"].max() == 254  # the step was answered
+
+
 def test_a_scenario_with_python_slaves_or_changes_is_not_exported(tmp_path, capsys):
     assert main(["export-ssp", "open-loop", "-o", str(tmp_path / "x.ssp")]) == 2
     err = capsys.readouterr().err

@@ -77,6 +77,7 @@ class PythonSlave(Slave):
     def __init__(self, name: str, **parameters):
         super().__init__(name)
         self.parameters = checked_parameters(self.PARAMETERS, parameters, f"slave type '{self.type_name}'")
+        self.given_parameters = dict(parameters)  # as the scenario gave them: what an exported FMU is built from
         self._index: dict[str, int] = {}
         self.values = np.zeros(0)
 

@@ -3,8 +3,10 @@ FMU is embedded under resources/, its start values a parameter set (resources/NA
 and parameters connectors (with the FMU's units where the FMU defines their base units), the connections
 with their factor and offset as ssc:LinearTransformation, the start and stop as ssd:DefaultExperiment.
 
-Any slave that is an FMU is written as a component, whatever made the FMU; a Python slave has no FMU, so
-a scenario holding one is refused (naming it), as are [[changes]], which SSP 1.0 cannot express. cosim's
+Any slave that is an FMU is written as a component, whatever made the FMU; a Python slave has no FMU of its
+own: with `python_slaves_as_fmus` each is exported first (cosim.export.slave_fmu, FMI 3.0, its parameters as
+given), otherwise a scenario holding one is refused (naming it), as are [[changes]], which SSP 1.0 cannot
+express. cosim's
 own settings (step, algorithm, what to record, a slave's tolerance, step multiple and isolation) go into
 annotations of type org.cosim, which cosim.ssp.reader reads back and other tools skip. Where two connected
 variables have different units, cosim copies the value as it is (a TOML connection converts nothing): the
@@ -13,6 +15,8 @@ connection is then written with suppressUnitConversion="true", so that an SSP to
 
 from __future__ import annotations
 
+import dataclasses
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -21,7 +25,8 @@ from lxml import etree
 from cosim.errors import CosimError, shown_path
 from cosim.scenario import Scenario
 from cosim.slaves.base import Causality, VariableType
-from cosim.slaves.fmu_slave import read_fmu
+from cosim.slaves.fmu_slave import open_fmu, read_fmu
+from cosim.slaves.python_slave import PythonSlave
 from cosim.slaves.isolated_fmu import IsolatedFmu
 from cosim.ssp.system_structure import ANNOTATION, NS, SSD
 from cosim.ssp.units import BASE_UNITS
@@ -59,7 +64,8 @@ def _check_exportable(scenario: Scenario) -> None:
     python = [name for name, slave in scenario.slaves.items() if getattr(slave, "path", None) is None]
     if python:
         raise CosimError(f"{shown_path(scenario.path, 100)}: SSP components are FMUs; these slaves are Python "
-                         f"slaves: {', '.join(python)} (remove them, or give them as FMU files)")
+                         f"slaves: {', '.join(python)} (export them too with --python-slaves-as-fmus, remove "
+                         f"them, or give them as FMU files)")
     if scenario.changes:
         raise CosimError(f"{shown_path(scenario.path, 100)}: [[changes]] ({len(scenario.changes)} of them) have no "
                          f"counterpart in SSP 1.0; remove them to export the scenario")
@@ -135,10 +141,26 @@ def _system_structure(scenario: Scenario, sources: dict[str, str], units: dict[s
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def export_ssp(scenario: Scenario, output: str | Path) -> Path:
-    """Write the scenario's FMUs, start values, connections and run as the SSP archive `output`."""
+def export_ssp(scenario: Scenario, output: str | Path, python_slaves_as_fmus: bool = False) -> Path:
+    """Write the scenario's FMUs, start values, connections and run as the SSP archive `output`; with
+    `python_slaves_as_fmus`, its Python slaves are exported as FMUs and written as components too."""
+    if not python_slaves_as_fmus:
+        return _write_archive(scenario, Path(output))
+    with tempfile.TemporaryDirectory(prefix="cosim-export-ssp-") as folder:
+        return _write_archive(_python_slaves_exported(scenario, Path(folder)), Path(output))
+
+
+def _python_slaves_exported(scenario: Scenario, folder: Path) -> Scenario:
+    """The scenario with each Python slave replaced by its exported FMU (written into `folder`)."""
+    from cosim.export.slave_fmu import export_slave
+
+    slaves = {name: open_fmu(export_slave(slave.type_name, slave.given_parameters, folder / f"{name}.fmu"), name)
+              if isinstance(slave, PythonSlave) else slave for name, slave in scenario.slaves.items()}
+    return dataclasses.replace(scenario, slaves=slaves)
+
+
+def _write_archive(scenario: Scenario, output: Path) -> Path:
     _check_exportable(scenario)
-    output = Path(output)
     fmus, sources = {}, {}  # an FMU used by several slaves is embedded once
     for name, slave in scenario.slaves.items():
         path = Path(slave.path).resolve()
