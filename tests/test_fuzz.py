@@ -189,7 +189,11 @@ WORDS = ["run", "campaign", "info", "compare", "identify", "performance", "build
          "--stop-time", "--workers", "--rtol", "--atol", "--map", "--prefix", "-v", "--plot", "--all", "open-loop",
          "open-lop", "plant.Bl=0.8", "flc.adaptive=flase", "adc.noise_std=inf", "plant=/dev/null", "plant.Jm=-1",
          "x=y", "=", "nan", "-1", "1e308", "0", "adc", "dac", "fmus/AnodePlant.fmu", "results/open-loop/open-loop.csv",
-         "scenarios/open-loop.toml", "/dev/zero", "README.md", "", "--help", "\u00e9", "plant.Bl=[1,2]"]
+         "scenarios/open-loop.toml", "/dev/zero", "README.md", "", "--help", "\u00e9", "plant.Bl=[1,2]",
+         "export-slave", "export-ssp", "-o", "--fmi", "2", "fuzzy-controller", "na=1000000", "--python-slaves-as-fmus",
+         "--step", "multistep"]
+#: commands that write a file: their output goes to the case's folder (argparse takes the last -o)
+WRITERS = ("export-slave", "export-ssp", "build-fmu")
 
 
 @FUZZ
@@ -199,7 +203,9 @@ def test_fuzzed_command_lines(case_dir, argv):
         argv = argv + ["--stop-time", "0.05"] if argv[0] == "run" else argv
         assume(argv[0] == "run")
     assume("campaign" not in argv[:1] or len(argv) > 1)
-    check(argv + (["--out", str(case_dir / "out")] if argv[0] == "run" else []), ROOT, case_dir)
+    extra = ["--out", str(case_dir / "out")] if argv[0] == "run" else \
+        ["-o", str(case_dir / "out")] if argv[0] in WRITERS else []
+    check(argv + extra, ROOT, case_dir)
 
 
 if __name__ == "__main__":  # count a report's outcomes
