@@ -263,14 +263,19 @@ def _unknown(reader: TomlReader, slave: Slave, variable: str) -> str:
             f"{did_you_mean(variable, _settable(slave))}")
 
 
-def _within_bounds(reader: TomlReader, key: str, info: VariableInfo, value: float) -> None:
-    """An FMU's declared min and max hold for what a scenario sets (a negative inertia is no plant)."""
+def bound_problem(slave: str, info: VariableInfo, value: float) -> str | None:
+    """What breaks an FMU's declared min or max (a negative inertia is no plant), or None."""
     if info.minimum is not None and value < info.minimum:
-        raise reader.error(key, f"{shown(value)} is below the minimum {info.minimum:g} that the FMU declares for "
-                                f"'{info.name}'")
+        return f"{shown(value)} is below the minimum {info.minimum:g} that the FMU declares for {slave}.{info.name}"
     if info.maximum is not None and value > info.maximum:
-        raise reader.error(key, f"{shown(value)} is above the maximum {info.maximum:g} that the FMU declares for "
-                                f"'{info.name}'")
+        return f"{shown(value)} is above the maximum {info.maximum:g} that the FMU declares for {slave}.{info.name}"
+    return None
+
+
+def _within_bounds(reader: TomlReader, key: str, slave: str, info: VariableInfo, value: float) -> None:
+    problem = bound_problem(slave, info, value)
+    if problem:
+        raise reader.error(key, problem)
 
 
 def _start_values(reader: TomlReader, name: str, spec: dict, slave: Slave) -> dict[str, object]:
@@ -298,7 +303,7 @@ def _start_values(reader: TomlReader, name: str, spec: dict, slave: Slave) -> di
         if not (is_boolean and isinstance(value, bool)) and not finite(value):
             raise reader.error(f"{key}.{variable}", f"must be {'true, false or ' if is_boolean else ''}a finite "
                                                     f"number, not {shown(value)}")
-        _within_bounds(reader, f"{key}.{variable}", slave.variables[variable], float(value))
+        _within_bounds(reader, f"{key}.{variable}", name, slave.variables[variable], float(value))
         values[variable] = float(value)
     return values
 
@@ -388,7 +393,7 @@ def _changes(reader: TomlReader, data, slaves: dict[str, Slave], driven: set[tup
         if (slave, variable) in driven:
             raise reader.error(f"{key}.set", f"'{entry['set']}' is driven by a connection, which would overwrite "
                                              f"the change")
-        _within_bounds(reader, f"{key}.value", slaves[slave].variables[variable], value)
+        _within_bounds(reader, f"{key}.value", slave, slaves[slave].variables[variable], value)
         changes.append(Change(time, slave, variable, value))
     return changes
 

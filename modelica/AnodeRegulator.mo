@@ -135,20 +135,23 @@ package AnodeRegulator
   end LowPassFilter;
 
   model AnodePlant "DC motor, compliant shaft, brush load, variable transformer, motor generator and feedback filter"
-    parameter Real Ra(unit = "Ohm") = 0.8 "Armature resistance";
-    parameter Real La(unit = "H") = 0.01 "Armature inductance";
-    parameter Real Ke(unit = "V.s/rad") = 1e-4 "Back-EMF constant";
-    parameter Real Km(unit = "N.m/A") = 1 "Motor torque constant";
-    parameter Real Jm(unit = "kg.m2") = 0.01 "Rotor moment of inertia";
-    parameter Real Bm(unit = "N.m.s/rad") = 0.1 "Motor bearing viscous friction";
-    parameter Real ks(unit = "N.m/rad") = 1 "Shaft stiffness";
-    parameter Real Bs(unit = "N.m.s/rad") = 0.2 "Shaft damping";
-    parameter Real Jl(unit = "kg.m2") = 0.02 "Load moment of inertia";
-    parameter Real Bl(unit = "N.m.s/rad") = 0.4 "Load viscous friction";
-    parameter Real phi_max(unit = "rad") = 100 "Brush travel for the full grid voltage";
-    parameter Real k_gen(unit = "1") = 10.8225 "Motor generator gain: 2.5 kV at 231 V (grid +5 %)";
-    parameter Real k_fb(unit = "1") = 0.0231725 "Feedback scaling: 5 V at 215.77 V tapped (255 ADC counts)";
-    parameter Real T_f(unit = "s") = 0.016 "Feedback filter time constant (10 Hz)";
+    // Bounds: the physical constants are >= 0 (min = 0, as the Modelica Standard Library declares inertias,
+    // dampers and springs); the fault parameters stay in Table 5's range, healthy to the end of the fail band
+    // (severity 0 .. FAIL_BAND_END of cosim/faults/fmea.py), rounded outward to two significant digits.
+    parameter Real Ra(unit = "Ohm", min = 0.18, max = 3.2) = 0.8 "Armature resistance";
+    parameter Real La(unit = "H", min = 0) = 0.01 "Armature inductance";
+    parameter Real Ke(unit = "V.s/rad", min = 0) = 1e-4 "Back-EMF constant";
+    parameter Real Km(unit = "N.m/A", min = 0) = 1 "Motor torque constant";
+    parameter Real Jm(unit = "kg.m2", min = 0) = 0.01 "Rotor moment of inertia";
+    parameter Real Bm(unit = "N.m.s/rad", min = 0.1, max = 2.5) = 0.1 "Motor bearing viscous friction";
+    parameter Real ks(unit = "N.m/rad", min = 1.3e-3, max = 1) = 1 "Shaft stiffness";
+    parameter Real Bs(unit = "N.m.s/rad", min = 2.7e-4, max = 0.2) = 0.2 "Shaft damping";
+    parameter Real Jl(unit = "kg.m2", min = 0) = 0.02 "Load moment of inertia";
+    parameter Real Bl(unit = "N.m.s/rad", min = 0.4, max = 2.1) = 0.4 "Load viscous friction";
+    parameter Real phi_max(unit = "rad", min = 0) = 100 "Brush travel for the full grid voltage";
+    parameter Real k_gen(unit = "1", min = 0) = 10.8225 "Motor generator gain: 2.5 kV at 231 V (grid +5 %)";
+    parameter Real k_fb(unit = "1", min = 0) = 0.0231725 "Feedback scaling: 5 V at 215.77 V tapped (255 ADC counts)";
+    parameter Real T_f(unit = "s", min = 0) = 0.016 "Feedback filter time constant (10 Hz)";
 
     input Real va(unit = "V") "Armature voltage from the motor driver";
     input Real v_grid(unit = "V") "AC grid voltage (RMS), nominal 220 V";

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import zipfile
 
 import numpy as np
@@ -10,11 +11,14 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from cosim.errors import ExportError
-from cosim.export.fmu_builder import build_fmu
+from cosim.export import CO_SIMULATION, MODEL_EXCHANGE
+from cosim.export.fmu_builder import build_fmu, model_description_2, model_description_3
 from cosim.export.modelica import load_model
+from cosim.faults.fmea import FAIL_BAND_END, FAULT_PARAMETERS, HEALTHY, MODES
 from conftest import PLANT_FMU, ROOT
 
 MODELICA = ROOT / "modelica" / "AnodeRegulator.mo"
+PLANT_CS_FMU = ROOT / "fmus" / "AnodePlantCS.fmu"
 
 
 @pytest.fixture(scope="module")
@@ -107,3 +111,56 @@ def test_syntax_error_gives_the_line(tmp_path):
 def test_missing_model_file_is_a_clear_error(tmp_path):
     with pytest.raises(ExportError, match="cannot read Modelica file"):
         load_model(tmp_path / "none.mo", "M")
+
+
+BOUNDED = """
+model M
+  parameter Real k(min = 0.5, max = 2) = 1 "Rate";
+  parameter Real c(unit = "V", min = 0) = 3;
+  input Real u(min = -1, max = 1);
+  Real x(start = 1, min = 0);
+  output Real y;
+equation
+  der(x) = -k * x + u;
+  y = c * x;
+end M;
+"""
+
+
+@pytest.mark.parametrize("fmi_version, interface", [(2, MODEL_EXCHANGE), (3, MODEL_EXCHANGE), (2, CO_SIMULATION),
+                                                    (3, CO_SIMULATION)])
+def test_declared_min_and_max_reach_the_model_description(tmp_path, fmi_version, interface):
+    """The modelDescription (read back by fmpy, which checks it against the FMI schema) carries each min and
+    max the Modelica source declares, and none where it declares none."""
+    writer = model_description_2 if fmi_version == 2 else model_description_3
+    description = writer(load_model(_write(tmp_path, BOUNDED), "M"), ["M.c"], interface)
+    (tmp_path / "modelDescription.xml").write_text(description)
+    variables = {v.name: v for v in read_model_description(str(tmp_path / "modelDescription.xml")).modelVariables}
+    bounds = {name: (variables[name].min, variables[name].max) for name in ("k", "c", "u", "x", "y")}
+    assert bounds == {"k": ("0.5", "2.0"), "c": ("0.0", None), "u": ("-1.0", "1.0"), "x": ("0.0", None),
+                      "y": (None, None)}
+    assert variables["c"].unit == "V" and variables["k"].start == "1.0"
+
+
+@pytest.mark.parametrize("declaration, message", [
+    ("parameter Real k(min = 0.5, max = 2) = 3", "'k': its value 3 lies outside its min 0.5 .. max 2"),
+    ("parameter Real k(min = 2, max = 0.5) = 1", "'k': its min 2 is above its max 0.5"),
+])
+def test_a_value_outside_its_own_bounds_is_refused(tmp_path, declaration, message):
+    path = _write(tmp_path, BOUNDED.replace('parameter Real k(min = 0.5, max = 2) = 1', declaration))
+    with pytest.raises(ExportError, match=re.escape(message)):
+        load_model(path, "M")
+
+
+@pytest.mark.parametrize("fmu", [PLANT_FMU, PLANT_CS_FMU])
+def test_the_plant_declares_its_physical_bounds_and_the_fmea_range_of_its_fault_parameters(fmu):
+    """Inertias, inductance, gains and time constants >= 0; a fault parameter's bounds enclose every value
+    of Table 5's path from healthy to the end of the fail band, rounded outward to two significant digits (less than 10 %)."""
+    variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables if v.causality == "parameter"}
+    for name in ("La", "Ke", "Km", "Jm", "Jl", "phi_max", "k_gen", "k_fb", "T_f"):
+        assert (variables[name].min, variables[name].max) == ("0.0", None), name
+    for name in FAULT_PARAMETERS:
+        path = [HEALTHY[name]] + [m.parameters(s)[name] for m in MODES if name in m.fail_limits
+                                  for s in np.linspace(0, FAIL_BAND_END, 31)]
+        low, high = float(variables[name].min), float(variables[name].max)
+        assert 0.9 * min(path) < low <= min(path) and max(path) <= high < 1.1 * max(path), name

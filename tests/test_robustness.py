@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import stat
 import zipfile
 
@@ -267,6 +268,47 @@ def test_diagnosis_after_nan_is_refused():
 
     with pytest.raises(CosimError, match="parameter 'after': must be a finite number, not nan"):
         FaultDiagnosis("d", model="x.joblib", after=float("nan"))
+
+
+def test_a_negative_plant_inertia_given_with_set_is_exit_2_naming_it_and_its_minimum(tmp_path):
+    """The plant's Modelica model declares min and max; the FMU carries them and the loader enforces them."""
+    result = cosim("run", "open-loop", "--set", "plant.Jm=-1", "--out", tmp_path, "--no-progress")
+    assert result.returncode == 2, result.stderr
+    assert_one_line_error(result, "slaves.plant.start.Jm (given with --set or by a campaign): -1.0 is below the "
+                                  "minimum 0 that the FMU declares for plant.Jm")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("case, sets, fragment", [
+    ("set", ["plant.Bl=-5"], "slaves.plant.start.Bl (given with --set or by a campaign): -5.0 is below the minimum "
+                             "0.4 that the FMU declares for plant.Bl"),
+    ("start", [], "slaves.plant.start.Ra: 4.0 is above the maximum 3.2 that the FMU declares for plant.Ra"),
+    ("change", [], "changes[0].value: -0.02 is below the minimum 0 that the FMU declares for plant.Jl"),
+], ids=["set", "start", "change"])
+def test_a_plant_parameter_outside_its_declared_bounds_is_refused_naming_key_value_and_bound(tmp_path, case, sets,
+                                                                                               fragment):
+    from cosim.errors import ScenarioError
+    from cosim.scenario import load_scenario
+
+    text = {"set": OPEN_LOOP, "start": OPEN_LOOP.replace('"feedback.y" = 1.01959', '"feedback.y" = 1.01959\nRa = 4.0'),
+            "change": OPEN_LOOP + '\n[[changes]]\ntime = 1.0\nset = "plant.Jl"\nvalue = -0.02\n'}[case]
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        load_scenario(scenario(tmp_path, text), sets=sets)
+
+
+def test_a_campaign_value_outside_the_declared_bounds_is_refused_before_any_point_runs(tmp_path):
+    """Every point's values are checked, not only the first point's that the loader sees."""
+    from cosim.campaign.points import expand
+    from cosim.campaign.runner import prepare_jobs
+    from cosim.campaign.spec import load_campaign
+    from cosim.errors import ScenarioError
+
+    campaigns = ROOT / "tests" / "campaigns"
+    text = (campaigns / "small.toml").read_text().replace('"noisy-plant.toml"', f'"{campaigns / "noisy-plant.toml"}"')
+    campaign = load_campaign(scenario(tmp_path, text.replace("[0.4, 1.2]", "[0.4, 1.2, 2.5]"), "campaign.toml"))
+    with pytest.raises(ScenarioError, match=re.escape("campaign.toml: grid.plant.Bl: point 4: 2.5 is above the "
+                                                      "maximum 2.1 that the FMU declares for plant.Bl")):
+        prepare_jobs(campaign, expand(campaign))
 
 
 # -- 13: point files --------------------------------------------------------------------------------------------------

@@ -29,7 +29,7 @@ from cosim.campaign.worker import Job, failed_result, run_point
 from cosim.errors import CosimError, check_argument
 from cosim.interrupts import Interrupted
 from cosim.observers import package_versions, portable_path
-from cosim.scenario import load_scenario
+from cosim.scenario import Scenario, bound_problem, load_scenario
 
 
 @dataclass
@@ -64,13 +64,30 @@ def _culprit(campaign: Campaign, point: Point) -> str:
     return "scenario"
 
 
+def _check_declared_bounds(campaign: Campaign, scenario: Scenario, points: list[Point]) -> None:
+    """Every point's value for an FMU variable within the min and max the FMU declares, checked for all
+    points before anything runs (the scenario loader sees only the first point's)."""
+    for point in points:
+        for name, value in point.parameters.items():
+            slave, _, variable = name.partition(".")
+            info = scenario.slaves[slave].variables.get(variable) if slave in scenario.slaves else None
+            if info is None or isinstance(value, (bool, str)):
+                continue
+            problem = bound_problem(slave, info, value)
+            if problem:
+                raise campaign.error(f"{'grid' if name in campaign.grid else 'sample'}.{name}",
+                                     f"point {point.index}: {problem}")
+
+
 def prepare_jobs(campaign: Campaign, points: list[Point]) -> list[Job]:
     """One job per point, after loading the scenario with the first point's values: an unknown parameter,
-    a bad stop time or a result column that is not recorded fails here, before anything runs."""
+    a bad stop time, a value outside an FMU's declared bounds or a result column that is not recorded fails
+    here, before anything runs."""
     try:
         scenario = load_scenario(campaign.scenario, campaign.stop, list(points[0].sets))
     except CosimError as error:
         raise campaign.error(_culprit(campaign, points[0]), str(error)) from None
+    _check_declared_bounds(campaign, scenario, points)
     columns = tuple(campaign.columns(scenario.record_columns))
     times = campaign.result_times(scenario.start, scenario.stop)
     return [Job(str(campaign.scenario), campaign.stop, columns, times, point) for point in points]

@@ -54,6 +54,8 @@ class ScalarVariable:
     unit: str = ""
     comment: str = ""
     value: object = None  # a parameter's binding: a number or an expression (SX)
+    minimum: float | None = None  # the declared min and max (None: none)
+    maximum: float | None = None
 
 
 @dataclass
@@ -250,13 +252,19 @@ class _Translator:
         for symbol in symbols:
             if set(symbol.prefixes) & {"parameter", "constant"} and symbol.type.name == "Real":
                 self.bind(symbol, self.shapes[symbol.name], "value", lambda v, x: setattr(v, "value", x))
-        for symbol in symbols:  # starts may refer to parameters declared after the variable
+        for symbol in symbols:  # starts and bounds may refer to parameters declared after the variable
             if "parameter" not in symbol.prefixes and "constant" not in symbol.prefixes:
                 self.bind(symbol, self.shapes[symbol.name], "start", self.set_start)
+            for attribute, bound in (("min", "minimum"), ("max", "maximum")):
+                self.bind(symbol, self.shapes[symbol.name], attribute,
+                          lambda v, x, bound=bound: setattr(v, bound, self.evaluate(x, f"the {bound} of '{v.name}'")))
+
+    def evaluate(self, value: ca.SX, what: str) -> float:
+        """An attribute's expression as a number, its parameters replaced by their values."""
+        return _constant(ca.substitute(value, *self.parameter_values()), lambda: what)
 
     def set_start(self, variable: ScalarVariable, value: ca.SX) -> None:
-        variable.start = _constant(ca.substitute(value, *self.parameter_values()),
-                                   lambda: f"the start value of '{variable.name}'")
+        variable.start = self.evaluate(value, f"the start value of '{variable.name}'")
 
     def bind(self, symbol: ast.Symbol, shape: tuple[int, ...], attribute: str, store) -> None:
         node = getattr(symbol, attribute)

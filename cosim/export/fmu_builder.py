@@ -146,8 +146,10 @@ def _interface_element(root: ET.Element, model: ExplicitModel, interface: str, s
     return ET.SubElement(root, "ModelExchange", attributes)
 
 
-def _units(parent: ET.Element, model: ExplicitModel) -> None:
-    units = sorted({v.unit for v in model.states + model.inputs + model.outputs + model.parameters if v.unit})
+def _units(parent: ET.Element, model: ExplicitModel, interface: str) -> None:
+    solver = [SOLVER_STEP] if interface == CO_SIMULATION else []  # its unit must be defined too
+    units = sorted({v.unit for v in model.states + model.inputs + model.outputs + model.parameters + solver
+                    if v.unit})
     if units:
         definitions = ET.SubElement(parent, "UnitDefinitions")
         for unit in units:
@@ -165,6 +167,15 @@ def _attributes(row: _Row) -> dict[str, str]:
     return attributes
 
 
+def _real_attributes(element: ET.Element, variable: Variable) -> None:
+    """The attributes of a real's type that FMI 2.0 (on <Real>) and 3.0 (on <Float64>) share: unit, min, max."""
+    if variable.unit:
+        element.set("unit", variable.unit)
+    for attribute, bound in (("min", variable.minimum), ("max", variable.maximum)):
+        if bound is not None:
+            element.set(attribute, repr(bound))
+
+
 def _xml(root: ET.Element) -> str:
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -174,14 +185,13 @@ def model_description_3(model: ExplicitModel, sources: list[str], interface: str
     """The FMI 3.0 modelDescription.xml (the sources are listed in buildDescription.xml instead)."""
     root = _header(model, "3.0", "instantiationToken", interface)
     _interface_element(root, model, interface, "State")
-    _units(root, model)
+    _units(root, model, interface)
     variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(variables, "Float64", name="time", valueReference="0", causality="independent",
                   variability="continuous", description="Simulation time")
     for row in _rows(model, interface, indicators=True):
         element = ET.SubElement(variables, "Float64", _attributes(row))
-        if row.variable.unit:
-            element.set("unit", row.variable.unit)
+        _real_attributes(element, row.variable)
         if row.derivative_of is not None:
             element.set("derivative", str(row.derivative_of))
         elif row.initial != "calculated":
@@ -211,15 +221,14 @@ def model_description_2(model: ExplicitModel, sources: list[str], interface: str
     files = ET.SubElement(element, "SourceFiles")
     for source in sources:
         ET.SubElement(files, "File", name=source)
-    _units(root, model)
+    _units(root, model, interface)
     variables = ET.SubElement(root, "ModelVariables")
     rows = _rows(model, interface)
     index = {row.vr: i + 1 for i, row in enumerate(rows)}
     for row in rows:
         scalar = ET.SubElement(variables, "ScalarVariable", _attributes(row))
         real = ET.SubElement(scalar, "Real")
-        if row.variable.unit:
-            real.set("unit", row.variable.unit)
+        _real_attributes(real, row.variable)
         if row.derivative_of is not None:
             real.set("derivative", str(index[row.derivative_of]))
         elif row.initial != "calculated":

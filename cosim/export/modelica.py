@@ -23,7 +23,7 @@ from pymoca.tree import flatten
 
 from cosim.errors import ExportError
 from cosim.export.aliases import eliminate_aliases
-from cosim.export.flat_system import REFUSED_OPERATORS, FlatSystem, translate
+from cosim.export.flat_system import REFUSED_OPERATORS, FlatSystem, ScalarVariable, translate
 from cosim.export.index_reduction import check_structure, reduce_index
 from cosim.export.modifier_scope import ALIAS_PREFIX, rescope_modifiers
 
@@ -44,6 +44,8 @@ class Variable:
     description: str = ""
     unit: str = ""
     start: float | None = None
+    minimum: float | None = None  # the declared bounds (None: none), which the modelDescription carries
+    maximum: float | None = None
     exposed: bool = True  # False: kept in the FMU (an Integer or Boolean discrete state), not described
     output: bool = False
 
@@ -172,7 +174,7 @@ def _parameters(system: FlatSystem) -> tuple[list[ca.SX], list[Variable], ca.SX,
         if variable.kind == "parameter" and variable.type == "Real" and value.is_constant() \
                 and not variable.name.startswith(ALIAS_PREFIX):
             free_symbols.append(symbol)
-            free.append(Variable(variable.name, variable.comment, variable.unit, float(ca.evalf(value))))
+            free.append(_described(system.path, variable, float(ca.evalf(value))))
         else:
             bound_symbols.append(symbol)
             bound_values.append(value)
@@ -184,6 +186,19 @@ def _parameters(system: FlatSystem) -> tuple[list[ca.SX], list[Variable], ca.SX,
             return free_symbols, free, symbols, values
         values = ca.substitute(values, symbols, values)
     raise ExportError(f"{system.path}: parameter bindings form a cycle")
+
+
+def _described(path: Path, v: ScalarVariable, start: float | None = None, **extra) -> Variable:
+    """A flat variable as the FMU describes it, with its comment, unit and declared bounds; a value outside
+    its own bounds is refused (the FMU would contradict its description)."""
+    low = -np.inf if v.minimum is None else v.minimum
+    high = np.inf if v.maximum is None else v.maximum
+    if low > high:
+        raise ExportError(f"{path}: '{v.name}': its min {low:g} is above its max {high:g}")
+    if start is not None and not low <= start <= high:
+        what = "value" if v.kind == "parameter" else "start value"
+        raise ExportError(f"{path}: '{v.name}': its {what} {start:g} lies outside its min {low:g} .. max {high:g}")
+    return Variable(v.name, v.comment, v.unit, start, minimum=v.minimum, maximum=v.maximum, **extra)
 
 
 def _column(items: list) -> ca.SX:
@@ -267,7 +282,7 @@ def _explicit(system: FlatSystem) -> ExplicitModel:
 
     def variable(name: str, **extra) -> Variable:
         v = variables[name]
-        return Variable(name, v.comment, v.unit, v.start if v.start is not None else 0.0, **extra)
+        return _described(system.path, v, v.start if v.start is not None else 0.0, **extra)
 
     events = None
     if extended and (system.relations or system.whens):
@@ -275,13 +290,10 @@ def _explicit(system: FlatSystem) -> ExplicitModel:
     return ExplicitModel(
         name=system.name,
         description=system.description,
-        states=[Variable(s.name(), variables[v].comment if k == 0 else f"Derivative of {v}",
-                         variables[v].unit if k == 0 else "",
-                         variables[v].start if k == 0 and variables[v].start is not None else 0.0,
-                         output=k == 0 and variables[v].output)
+        states=[variable(v, output=variables[v].output) if k == 0 else Variable(s.name(), f"Derivative of {v}", "", 0.0)
                 for s, (v, k) in zip(states, reduced.states)],
         inputs=[variable(v.name) for v in inputs],
-        outputs=[Variable(v.name, v.comment, v.unit) for v in outputs],
+        outputs=[_described(system.path, v) for v in outputs],
         parameters=parameters,
         function=function,
         source_files=[system.path],

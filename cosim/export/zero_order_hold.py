@@ -27,7 +27,7 @@ from cosim.export.modelica import ExplicitModel, Variable
 #: communication step longer than it is cut into equal steps. 0 takes one step per communication step.
 SOLVER_STEP = Variable("solver_step", "Longest internal step (s) of the exact zero-order-hold discretization: "
                                       "a longer communication step is cut into equal steps; 0 takes one step",
-                       "s", 0.005)
+                       "s", 0.005, minimum=0.0)
 
 
 def state_matrix(model: ExplicitModel, name: str) -> ca.Function:
