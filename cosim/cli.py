@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import select
 import signal
 import sys
 import time
@@ -496,11 +497,30 @@ def parser() -> argparse.ArgumentParser:
     return main
 
 
+def _stdout_closed() -> bool:
+    """Whether the reader of stdout has gone (`cosim list | head -2`): a pipe whose reading end is closed
+    polls as an error, which no file or terminal does."""
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no file descriptor behind stdout (a test's capture)
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         with signals_stop_the_run():
-            return args.handler(args)
+            status = args.handler(args)
+            sys.stdout.flush()  # a closed pipe is found here, not in the interpreter's exit
+            return status
+    except BrokenPipeError as error:
+        if not _stdout_closed():  # another pipe (a worker's): a defect, said as one
+            return _unexpected(error)
+        # The reader has what it wanted; later writes, and the exit's flush, go nowhere, quietly.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except SimulationError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -516,9 +536,12 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as error:  # a defect of ours, or an input no check foresaw: still one line
         if os.environ.get("COSIM_DEBUG"):
             raise
-        print(f"error: unexpected {type(error).__name__}: {error} (set COSIM_DEBUG=1 for the traceback)",
-              file=sys.stderr)
-        return EXIT_INTERNAL
+        return _unexpected(error)
+
+
+def _unexpected(error: Exception) -> int:
+    print(f"error: unexpected {type(error).__name__}: {error} (set COSIM_DEBUG=1 for the traceback)", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

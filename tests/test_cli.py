@@ -159,3 +159,24 @@ def test_a_run_writes_no_progress_frames_into_a_log(tmp_path):
     result = cosim("run", "open-loop", "--stop-time", "150", "--out", tmp_path)  # long enough for a bar
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr and "step/s" not in result.stderr  # stderr is a pipe, not a terminal
+
+
+def test_a_reader_that_closes_stdout_early_ends_the_command_quietly():
+    """`cosim list | head -2` ended with "error: unexpected BrokenPipeError" (exit 3): the reader closes the
+    pipe before the command writes, and the command exits 0 without a word."""
+    process = subprocess.Popen([sys.executable, "-m", "cosim", "list"], cwd=ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    process.stdout.close()
+    stderr = process.stderr.read()
+    assert (process.wait(timeout=300), stderr) == (0, "")
+
+
+def test_a_broken_pipe_that_is_not_stdout_is_still_an_unexpected_error(monkeypatch, capsys):
+    from cosim import cli
+
+    def broken(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli, "_list", broken)
+    assert cli.main(["list"]) == 3
+    assert capsys.readouterr().err.startswith("error: unexpected BrokenPipeError: [Errno 32] Broken pipe")
