@@ -330,6 +330,26 @@ def _umask() -> int:
     return mask
 
 
+def test_a_violation_during_the_warm_up_is_not_printed_as_violated(tmp_path, monkeypatch, capsys):
+    """`cosim performance` on a degraded plant said "violated" for the warm-up step, then "requirement met"."""
+    from types import SimpleNamespace
+
+    import cosim.studies.performance
+    from cosim.cli import main
+    from cosim.control.performance import Response
+    from cosim.studies.performance import PerformanceStudy
+
+    steps = [Response(1.0, 150.0, 50.0, None, {"rise_time": (3.2, 2.0)}, judged=False),
+             Response(20.0, 100.0, -50.0, None, {})]
+    study = PerformanceStudy(SimpleNamespace(name="multistep"), None, steps, 100.0)
+    monkeypatch.setattr(cosim.studies.performance, "evaluate", lambda *args, **kwargs: study)
+    assert main(["performance", "multistep", "--out", str(tmp_path), "--no-progress"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("not judged (during the controller's warm-up): step at t = 1 s") and \
+        not any(line.startswith("violated") for line in lines)
+    assert "1 judged steps, requirement met (1 during the warm-up not judged)" in lines[-1]
+
+
 # -- 14: the Python API ------------------------------------------------------------------------------------------------
 def test_the_python_api_checks_its_arguments(tmp_path):
     from cosim.campaign import run_campaign
