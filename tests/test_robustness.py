@@ -60,6 +60,36 @@ def test_every_slave_declares_its_parameters_and_info_shows_them():
     assert ", ".join(registered_types()) in cosim("run", "--help").stdout
 
 
+# -- 2: Ctrl-C inside CVode's right-hand side ------------------------------------------------------------------
+def test_an_interrupt_inside_cvodes_callback_stops_the_run(tmp_path, monkeypatch):
+    """A KeyboardInterrupt raised in the right-hand side CVode calls back (where a Ctrl-C lands most of the
+    time in a Model Exchange run) stops the run as an interrupt: ctypes used to print and swallow it, and the
+    run went on (or became a false "right-hand side routine failed")."""
+    import itertools
+
+    from cosim.scenario import load_scenario
+    from cosim.simulation import run
+
+    loaded = load_scenario("open-loop", stop_time=2.0)
+    plant_type = type(loaded.slaves["plant"])
+    start = plant_type.start
+
+    def start_then_interrupt(self) -> None:
+        start(self)
+        set_time, calls = self.solver.set_time, itertools.count()
+
+        def interrupting(t):
+            if next(calls) == 50:  # a few steps into the integration, from inside CVode's callback
+                raise KeyboardInterrupt
+            set_time(t)
+
+        self.solver.set_time = interrupting
+
+    monkeypatch.setattr(plant_type, "start", start_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run(loaded, tmp_path, progress=False)
+
+
 # -- 5: record.file ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("file", ["x.json", "../../x.csv", "/tmp/x.csv", "/dev/null", "a\\u0000.csv", ".csv"])
 def test_record_file_stays_a_csv_inside_the_output_folder(tmp_path, file):
