@@ -155,7 +155,8 @@ def test_a_value_outside_its_own_bounds_is_refused(tmp_path, declaration, messag
 @pytest.mark.parametrize("fmu", [PLANT_FMU, PLANT_CS_FMU])
 def test_the_plant_declares_its_physical_bounds_and_the_fmea_range_of_its_fault_parameters(fmu):
     """Inertias, inductance, gains and time constants >= 0; a fault parameter's bounds enclose every value
-    of Table 5's path from healthy to the end of the fail band, rounded outward to two significant digits (less than 10 %)."""
+    of Table 5's path from healthy to the end of the fail band, rounded outward to two significant digits
+    (by less than 10 %)."""
     variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables if v.causality == "parameter"}
     for name in ("La", "Ke", "Km", "Jm", "Jl", "phi_max", "k_gen", "k_fb", "T_f"):
         assert (variables[name].min, variables[name].max) == ("0.0", None), name
