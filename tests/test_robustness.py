@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import stat
 import zipfile
 
@@ -57,6 +58,36 @@ def test_every_slave_declares_its_parameters_and_info_shows_them():
             assert f"  {p.name} " in shown.stdout
     assert "noise_std  real     0.0               >= 0                      V" in cosim("info", "adc").stdout
     assert ", ".join(registered_types()) in cosim("run", "--help").stdout
+
+
+# -- 2: Ctrl-C inside CVode's right-hand side ------------------------------------------------------------------
+def test_an_interrupt_inside_cvodes_callback_stops_the_run(tmp_path, monkeypatch):
+    """A KeyboardInterrupt raised in the right-hand side CVode calls back (where a Ctrl-C lands most of the
+    time in a Model Exchange run) stops the run as an interrupt: ctypes used to print and swallow it, and the
+    run went on (or became a false "right-hand side routine failed")."""
+    import itertools
+
+    from cosim.scenario import load_scenario
+    from cosim.simulation import run
+
+    loaded = load_scenario("open-loop", stop_time=2.0)
+    plant_type = type(loaded.slaves["plant"])
+    start = plant_type.start
+
+    def start_then_interrupt(self) -> None:
+        start(self)
+        set_time, calls = self.solver.set_time, itertools.count()
+
+        def interrupting(t):
+            if next(calls) == 50:  # a few steps into the integration, from inside CVode's callback
+                raise KeyboardInterrupt
+            set_time(t)
+
+        self.solver.set_time = interrupting
+
+    monkeypatch.setattr(plant_type, "start", start_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run(loaded, tmp_path, progress=False)
 
 
 # -- 5: record.file ----------------------------------------------------------------------------------------------
@@ -269,6 +300,47 @@ def test_diagnosis_after_nan_is_refused():
         FaultDiagnosis("d", model="x.joblib", after=float("nan"))
 
 
+def test_a_negative_plant_inertia_given_with_set_is_exit_2_naming_it_and_its_minimum(tmp_path):
+    """The plant's Modelica model declares min and max; the FMU carries them and the loader enforces them."""
+    result = cosim("run", "open-loop", "--set", "plant.Jm=-1", "--out", tmp_path, "--no-progress")
+    assert result.returncode == 2, result.stderr
+    assert_one_line_error(result, "slaves.plant.start.Jm (given with --set or by a campaign): -1.0 is below the "
+                                  "minimum 0 that the FMU declares for plant.Jm")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("case, sets, fragment", [
+    ("set", ["plant.Bl=-5"], "slaves.plant.start.Bl (given with --set or by a campaign): -5.0 is below the minimum "
+                             "0.4 that the FMU declares for plant.Bl"),
+    ("start", [], "slaves.plant.start.Ra: 4.0 is above the maximum 3.2 that the FMU declares for plant.Ra"),
+    ("change", [], "changes[0].value: -0.02 is below the minimum 0 that the FMU declares for plant.Jl"),
+], ids=["set", "start", "change"])
+def test_a_plant_parameter_outside_its_declared_bounds_is_refused_naming_key_value_and_bound(tmp_path, case, sets,
+                                                                                               fragment):
+    from cosim.errors import ScenarioError
+    from cosim.scenario import load_scenario
+
+    text = {"set": OPEN_LOOP, "start": OPEN_LOOP.replace('"feedback.y" = 1.01959', '"feedback.y" = 1.01959\nRa = 4.0'),
+            "change": OPEN_LOOP + '\n[[changes]]\ntime = 1.0\nset = "plant.Jl"\nvalue = -0.02\n'}[case]
+    with pytest.raises(ScenarioError, match=re.escape(fragment)):
+        load_scenario(scenario(tmp_path, text), sets=sets)
+
+
+def test_a_campaign_value_outside_the_declared_bounds_is_refused_before_any_point_runs(tmp_path):
+    """Every point's values are checked, not only the first point's that the loader sees."""
+    from cosim.campaign.points import expand
+    from cosim.campaign.runner import prepare_jobs
+    from cosim.campaign.spec import load_campaign
+    from cosim.errors import ScenarioError
+
+    campaigns = ROOT / "tests" / "campaigns"
+    text = (campaigns / "small.toml").read_text().replace('"noisy-plant.toml"', f'"{campaigns / "noisy-plant.toml"}"')
+    campaign = load_campaign(scenario(tmp_path, text.replace("[0.4, 1.2]", "[0.4, 1.2, 2.5]"), "campaign.toml"))
+    with pytest.raises(ScenarioError, match=re.escape("campaign.toml: grid.plant.Bl: point 4: 2.5 is above the "
+                                                      "maximum 2.1 that the FMU declares for plant.Bl")):
+        prepare_jobs(campaign, expand(campaign))
+
+
 # -- 13: point files --------------------------------------------------------------------------------------------------
 def test_point_files_are_readable_and_a_stored_point_without_its_columns_runs_again(tmp_path):
     from cosim.campaign import run_campaign
@@ -286,6 +358,26 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_a_violation_during_the_warm_up_is_not_printed_as_violated(tmp_path, monkeypatch, capsys):
+    """`cosim performance` on a degraded plant said "violated" for the warm-up step, then "requirement met"."""
+    from types import SimpleNamespace
+
+    import cosim.studies.performance
+    from cosim.cli import main
+    from cosim.control.performance import Response
+    from cosim.studies.performance import PerformanceStudy
+
+    steps = [Response(1.0, 150.0, 50.0, None, {"rise_time": (3.2, 2.0)}, judged=False),
+             Response(20.0, 100.0, -50.0, None, {})]
+    study = PerformanceStudy(SimpleNamespace(name="multistep"), None, steps, 100.0)
+    monkeypatch.setattr(cosim.studies.performance, "evaluate", lambda *args, **kwargs: study)
+    assert main(["performance", "multistep", "--out", str(tmp_path), "--no-progress"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("not judged (during the controller's warm-up): step at t = 1 s") and \
+        not any(line.startswith("violated") for line in lines)
+    assert "1 judged steps, requirement met (1 during the warm-up not judged)" in lines[-1]
 
 
 # -- 14: the Python API ------------------------------------------------------------------------------------------------
