@@ -3,10 +3,13 @@ failing points, and one-line errors for malformed campaign files."""
 
 from __future__ import annotations
 
+import shutil
+
 import pandas as pd
 import pytest
 
-from cosim.campaign import expand, load_campaign, run_campaign
+from cosim.campaign import expand, fingerprints, load_campaign, run_campaign
+from cosim.campaign.runner import prepare_jobs
 from cosim.campaign.points import toml_literal
 from cosim.errors import ScenarioError
 from cosim.scenario import parse_value
@@ -191,3 +194,38 @@ def test_help_explains_the_campaign_file():
     for fragment in ("--scheduler ADDRESS", "--workers N", "[grid]", "[sample]", "loguniform", "seed_parameters",
                      "[results]", "DIR/points/"):
         assert fragment in help_text
+
+
+def _ids(campaign_path) -> list[str]:
+    return [job.point.id for job in prepare_jobs(load_campaign(campaign_path))]
+
+
+def test_point_ids_change_with_the_fmu_the_slaves_code_and_the_packages(tmp_path, monkeypatch):
+    """A resumed campaign must not reuse points that another FMU, slave code or package version would
+    change; a change the co-simulation never runs (a study) keeps them."""
+    plant = tmp_path / "plant.fmu"
+    shutil.copy(ROOT / "fmus" / "AnodePlant.fmu", plant)
+    scenario = write(tmp_path, NOISY_PLANT.read_text().replace("../../fmus/AnodePlant.fmu", str(plant)),
+                     "scenario.toml")
+    campaign = write(tmp_path, SAMPLED.replace(str(NOISY_PLANT), str(scenario)))
+    ids = _ids(campaign)
+    assert len(set(ids)) == len(ids)
+    shutil.copy(ROOT / "fmus" / "AnodePlantCS.fmu", plant)  # the same interface, another file
+    assert not set(_ids(campaign)) & set(ids)
+    shutil.copy(ROOT / "fmus" / "AnodePlant.fmu", plant)
+    assert _ids(campaign) == ids
+
+    source = tmp_path / "cosim"
+    shutil.copytree(fingerprints.PACKAGE, source, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(fingerprints, "PACKAGE", source)
+    assert _ids(campaign) == ids
+    (source / "studies" / "diagnosis.py").write_text("# a study is not part of a co-simulation\n")
+    assert _ids(campaign) == ids
+    with (source / "slaves" / "signal_chain.py").open("a") as file:  # the ADC's module
+        file.write("# changed\n")
+    assert not set(_ids(campaign)) & set(ids)
+
+    monkeypatch.setattr(fingerprints, "PACKAGE", ROOT / "cosim")
+    versions = fingerprints.package_versions()
+    monkeypatch.setattr(fingerprints, "package_versions", lambda: versions | {"numpy": "0.0"})
+    assert not set(_ids(campaign)) & set(ids)

@@ -4,7 +4,8 @@ The order is deterministic (the grid's last parameter varies fastest, then the d
 so is every value: draw j of a grid combination comes from numpy's Generator seeded by the sampler's seed,
 the combination's values and j alone, so adding grid values or draws leaves the other points as they were.
 A point's id hashes what the co-simulation depends on (the scenario file, stop time, result selection,
-parameter values and seed), which is how a resumed campaign recognises the points it has already run.
+parameter values and seed, and the fingerprints of the FMUs, the code and the packages the runner passes),
+which is how a resumed campaign recognises the points it has already run, and reruns those a change affects.
 """
 
 from __future__ import annotations
@@ -52,10 +53,11 @@ def _draws(campaign: Campaign, combination: dict[str, Value]) -> list[dict[str, 
     return draws
 
 
-def expand(campaign: Campaign) -> list[Point]:
-    """Every point of the campaign, in order, with its index, id, seed and --set strings."""
+def expand(campaign: Campaign, fingerprints: dict | None = None) -> list[Point]:
+    """Every point of the campaign, in order, with its index, id, seed and --set strings; `fingerprints`
+    (campaign.fingerprints of the loaded scenario) go into every id."""
     setup = {"scenario_sha256": campaign.scenario_sha256, "stop": campaign.stop,
-             "variables": campaign.variables, "times": campaign.times}
+             "variables": campaign.variables, "times": campaign.times, "fingerprints": fingerprints}
     points = []
     for values in itertools.product(*campaign.grid.values()):
         combination = dict(zip(campaign.grid, values))

@@ -21,6 +21,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.campaign.executors import Executor, executor
+from cosim.campaign.fingerprints import fingerprints
 from cosim.captured_output import captured_output
 from cosim.campaign.points import Point, expand
 from cosim.campaign.spec import Campaign, load_campaign
@@ -64,13 +65,16 @@ def _culprit(campaign: Campaign, point: Point) -> str:
     return "scenario"
 
 
-def prepare_jobs(campaign: Campaign, points: list[Point]) -> list[Job]:
+def prepare_jobs(campaign: Campaign) -> list[Job]:
     """One job per point, after loading the scenario with the first point's values: an unknown parameter,
-    a bad stop time or a result column that is not recorded fails here, before anything runs."""
+    a bad stop time or a result column that is not recorded fails here, before anything runs. The loaded
+    scenario's fingerprints (its FMUs, code and packages) go into the points' ids."""
+    first = expand(campaign)[0]
     try:
-        scenario = load_scenario(campaign.scenario, campaign.stop, list(points[0].sets))
+        scenario = load_scenario(campaign.scenario, campaign.stop, list(first.sets))
     except CosimError as error:
-        raise campaign.error(_culprit(campaign, points[0]), str(error)) from None
+        raise campaign.error(_culprit(campaign, first), str(error)) from None
+    points = expand(campaign, fingerprints(scenario))
     columns = tuple(campaign.columns(scenario.record_columns))
     times = campaign.result_times(scenario.start, scenario.stop)
     return [Job(str(campaign.scenario), campaign.stop, columns, times, point) for point in points]
@@ -115,8 +119,8 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, workers: 
     check_argument("run_campaign", "workers", workers, (int, type(None)))
     check_argument("run_campaign", "progress", progress, bool)
     campaign = campaign if isinstance(campaign, Campaign) else load_campaign(campaign)
-    points = expand(campaign)
-    jobs = prepare_jobs(campaign, points)
+    jobs = prepare_jobs(campaign)
+    points = [job.point for job in jobs]
     out_dir = Path(out_dir)
     store = PointStore(out_dir / "points")
     first = jobs[0]
