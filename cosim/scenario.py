@@ -173,11 +173,17 @@ def _apply_overrides(reader: TomlReader, slaves_table: dict, sets: list[str], fm
             raise reader.error(f"slaves.{name}", "must be a table")
         value = parse_value(text)
         kind = spec.get("type")
-        if isinstance(kind, str) and kind in registered_types() and slave_class(kind).parameter(variable):
+        head, _, key = variable.partition(".")  # NAME.KEY sets one entry of a table parameter
+        declared = slave_class(kind).parameter(head) if isinstance(kind, str) and kind in registered_types() else None
+        if declared is not None and (not key or declared.kind == "table"):
             parameters = spec.setdefault("parameters", {})
             if not isinstance(parameters, dict):
                 raise reader.error(f"slaves.{name}.parameters", "must be a table")
-            parameters[variable] = value
+            if key:
+                parameters = parameters.setdefault(head, {})
+                if not isinstance(parameters, dict):
+                    raise reader.error(f"slaves.{name}.parameters.{head}", "must be a table")
+            parameters[key or variable] = value
             reader.overridden.add(f"slaves.{name}.parameters.{variable}")
             continue
         start = spec.setdefault("start", {})

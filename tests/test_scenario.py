@@ -6,7 +6,7 @@ import pytest
 
 from cosim.errors import CosimError, ScenarioError
 from cosim.scenario import load_scenario
-from conftest import PLANT_FMU
+from conftest import PLANT_FMU, ROOT
 
 GOOD = f"""
 [simulation]
@@ -140,3 +140,12 @@ def test_a_column_has_its_declared_unit_or_that_of_the_variable_it_feeds():
     assert scenario.unit_of("plant.w_m") == "rad/s"  # the FMU's declaration
     assert scenario.unit_of("source.va") == "V"  # a generic source: the plant input it drives
     assert scenario.unit_of("plant.nothing") == ""
+
+
+def test_set_reaches_one_entry_of_a_table_parameter():
+    """`--set source.signals.v_grid=198` changes the grid and keeps the source's other signals."""
+    scenario = load_scenario(ROOT / "scenarios" / "fault-data.toml", sets=["source.signals.v_grid=198.0"])
+    signals = scenario.slaves["source"].parameters.signals
+    assert signals["v_grid"] == 198.0 and set(signals) == {"code", "v_grid", "Td"}
+    with pytest.raises(CosimError, match="adc"):
+        load_scenario(ROOT / "scenarios" / "fault-data.toml", sets=["adc.noise_std.x=1.0"])  # not a table

@@ -10,6 +10,7 @@ from cosim.errors import CosimError
 from cosim.scenario import load_scenario
 from cosim.simulation import run_scenario
 from cosim.control.motor_driver import beyond_dead_zone, driver_voltage
+from cosim.slaves.identification import ArxIdentification
 from cosim.slaves.signal_chain import Adc
 from cosim.slaves.signal_source import Signal
 from conftest import ROOT
@@ -84,3 +85,27 @@ def test_identification_slave_runs_online_and_the_same_seed_gives_the_same_csv(t
     other_seed = run_scenario("identification", tmp_path / "c", stop_time=25.0, sets=["adc.seed=2"],
                               progress=False).frame
     assert not other_seed["adc.code"].equals(first["adc.code"])
+
+
+def _identified_gain(grid: np.ndarray, **options) -> float:
+    """The integrator gain an identification slave finds on a brush-like integrator whose feedback is the
+    grid voltage times the brush's share of it (y = v_grid / 220 * (100 + 0.05 * the summed input))."""
+    identification = ArxIdentification("identification", na=1, nb=1, dead_zone=[100, 155], **options)
+    identification.setup(0.0, 1.0, {})
+    identification.start()
+    codes = np.random.default_rng(3).choice([1.0, 254.0], len(grid))
+    brush = 100 + 0.05 * np.concatenate([[0.0], np.cumsum(beyond_dead_zone(codes, (100, 155)))[:-1]])
+    inputs = ["u", "y"] + (["v_grid"] if "grid_reference" in options else [])
+    for k, (code, share, volts) in enumerate(zip(codes, brush, grid)):
+        identification.set(inputs, [code, volts / 220 * share, volts][: len(inputs)])
+        identification.do_step(0.005 * k, 0.005)
+    return identification.get(["gain"])[0]
+
+
+def test_identification_scaled_by_the_grid_sees_the_same_plant_at_any_grid_voltage():
+    nominal, low = np.full(2000, 220.0), np.full(2000, 198.0)
+    stepped = np.where(np.arange(2000) < 1000, 220.0, 198.0)
+    assert _identified_gain(nominal) == pytest.approx(0.05, rel=1e-3)
+    assert _identified_gain(low) == pytest.approx(0.9 * _identified_gain(nominal), rel=1e-3)  # a weak motor?
+    for grid in (low, stepped):
+        assert _identified_gain(grid, grid_reference=220.0) == pytest.approx(_identified_gain(nominal), rel=1e-3)

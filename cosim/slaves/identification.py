@@ -6,7 +6,10 @@ dead zone when `dead_zone` is given (what the armature voltage is proportional t
 estimator takes the means of D samples of input and output, one update per D samples (the model's sampling
 time is D dt): at 200 Hz an 8-bit ADC sees the brush move a fraction of a count per sample and its noise
 swamps the plant's dynamics, at 10 Hz (D = 20) the plant's motion dominates and the mean divides the noise by
-sqrt(D). Outputs hold between updates. Outputs: the coefficients a1..
+sqrt(D). The plant's feedback is the grid voltage times the brush's share of it, so with `grid_reference`
+the output is scaled by grid_reference / v_grid (the measured grid, an input then): the model identified
+at 198 V or through a grid step is the one at the reference, and a low grid does not read as a weak motor.
+Outputs hold between updates. Outputs: the coefficients a1..
 and b1.., the poles and zeros of the current model (magnitude `_abs` and angle `_arg`, poles sorted by
 decreasing magnitude, then angle; refreshed every `roots_every` updates, 0 leaves them out: finding them
 costs more than the estimate's update, and a diagnosis that reads them once per cycle needs no more), the
@@ -64,6 +67,8 @@ class ArxIdentification(PythonSlave):
                   description="one update per so many samples (their means)"),
         Parameter("roots_every", "integer", 1, minimum=0, unit="updates",
                   description="refresh the pole and zero outputs every so many updates (0: no such outputs)"),
+        Parameter("grid_reference", "real", None, above=0, unit="V",
+                  description="identify y as at this grid voltage: y times grid_reference / the input v_grid"),
     )
 
     def __init__(self, name: str, **parameters):
@@ -88,6 +93,10 @@ class ArxIdentification(PythonSlave):
         self.window, self.validate_every = p.window, p.validate_every
         self._u_in = self.declare("u", Causality.INPUT, description="Plant input (DAC code)")
         self._y_in = self.declare("y", Causality.INPUT, description="Plant output (ADC count)")
+        self.grid_reference = p.grid_reference
+        if self.grid_reference is not None:
+            self._grid_in = self.declare("v_grid", Causality.INPUT, start=self.grid_reference, unit="V",
+                                         description="measured grid voltage (RMS) the output scales with")
         coefficients = [f"a{i}" for i in range(1, na + 1)] + [f"b{j}" for j in range(1, nb + 1)]
         roots = self.roots_every > 0
         poles = [f"pole{i}_{part}" for i in range(1, na + 1) for part in ("abs", "arg")] if roots else []
@@ -112,6 +121,12 @@ class ArxIdentification(PythonSlave):
 
     def do_step(self, time: float, step: float) -> None:
         u, y = self.values[self._u_in], self.values[self._y_in]
+        if self.grid_reference is not None:
+            grid = self.values[self._grid_in]
+            if not grid > 0:
+                raise SimulationError(f"slave '{self.name}': the grid voltage v_grid is {grid:g} V at t = {time:g} s; "
+                                      f"the output cannot be scaled to the grid_reference")
+            y = y * self.grid_reference / grid
         if self.y_offset is None:
             self.y_offset = float(y)
         u, y = float(self.plant_input(u)), float(y) - self.y_offset
