@@ -242,14 +242,14 @@ def _diagnose(args: argparse.Namespace) -> int:
     from cosim.studies.diagnosis import diagnose
 
     started = time.perf_counter()
-    campaigns = {k: v for k, v in (("train_campaign", args.train), ("test_campaign", args.test)) if v}
+    campaigns = {k: tuple(v) for k, v in (("train_campaigns", args.train), ("test_campaigns", args.test)) if v}
     study = diagnose(args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
-                     **campaigns)
+                     from_tables=args.from_tables, **campaigns)
     chosen = study.chosen
-    print(f"diagnosis: test accuracy {100 * chosen.evaluation.accuracy:.2f} % with {chosen.scan.best} trees on "
-          f"{chosen.definition.representation} features ({study.train_points} training and {study.test_points} "
-          f"test co-simulations); wrote {', '.join(str(f) for f in study.files)} in "
-          f"{time.perf_counter() - started:.1f} s")
+    accuracies = ", ".join(f"{name} {100 * e.accuracy:.2f} %" for name, e in chosen.evaluations.items())
+    print(f"diagnosis: {chosen.scan.best} trees on {chosen.definition.representation} features "
+          f"({study.train_points} training co-simulations); test accuracy {accuracies}; wrote "
+          f"{', '.join(str(f) for f in study.files)} in {time.perf_counter() - started:.1f} s")
     return 0
 
 
@@ -417,17 +417,22 @@ def parser() -> argparse.ArgumentParser:
     campaign.set_defaults(handler=_campaign)
 
     diagnose = commands.add_parser(
-        "diagnose", help="train and judge the random-forest fault diagnosis on two campaigns",
-        description="Run (or resume) the training and the test campaign of fault data (every class of Table 5 "
-                    "at severities within its band), scan the forest's tree count by cross-validation on the "
-                    "training set, judge it on the test set and write the model, the confusion matrix (CSV, "
-                    "PNG, markdown) and the tree scan into DIR.")
-    diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN",
-                          help="the training campaign (default: scenarios/campaigns/diagnosis-train.toml)")
-    diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN",
-                          help="the test campaign (default: scenarios/campaigns/diagnosis-test.toml)")
+        "diagnose", help="train and judge the random-forest fault diagnosis on campaigns",
+        description="Run (or resume) the training campaigns and one test campaign per operating condition of "
+                    "fault data (every class of Table 5 at severities within its band), scan the forest's tree "
+                    "count by cross-validation on the training set, repeat it over forest seeds, judge it on "
+                    "each test campaign and write the model, the confusion matrices (CSV, PNG, markdown), the "
+                    "accuracy per condition and seed and the tree scan into DIR.")
+    diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN", action="append",
+                          help="a training campaign, repeatable (default: scenarios/campaigns/diagnosis-train.toml "
+                               "and diagnosis-train-envelope.toml)")
+    diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN", action="append",
+                          help="a test campaign, repeatable, the nominal first (default: "
+                               "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-*.toml)")
     diagnose.add_argument("--out", type=Path, default=Path("out") / "diagnosis", metavar="DIR",
                           help="where to write results (default: ./out/diagnosis)")
+    diagnose.add_argument("--from-tables", action="store_true",
+                          help="train from the campaign tables already in DIR instead of running the campaigns")
     _executor_arguments(diagnose)
     diagnose.set_defaults(handler=_diagnose)
 

@@ -72,6 +72,11 @@ def test_a_model_file_refuses_other_features(tmp_path):
         load_model(paths[0])
     with pytest.raises(CosimError, match="side file"):
         load_model(tmp_path / "missing.joblib")
+    side["features"]["na"] = 4
+    side["packages"]["scikit-learn"] = "0.0"  # pickled by another scikit-learn: refused, with how to retrain
+    paths[1].write_text(json.dumps(side))
+    with pytest.raises(CosimError, match="trained with scikit-learn 0.0.*diagnose --from-tables"):
+        load_model(paths[0])
 
 
 def synthetic_campaign(points_per_class: int, seed: int) -> pd.DataFrame:
@@ -92,15 +97,23 @@ def synthetic_campaign(points_per_class: int, seed: int) -> pd.DataFrame:
 
 
 def test_the_study_chooses_by_cross_validation_and_writes_its_report(tmp_path):
-    study = train_and_judge(synthetic_campaign(6, 1), synthetic_campaign(3, 2), tmp_path, tree_counts=(5, 50))
+    tests = {"nominal": synthetic_campaign(3, 2), "other": synthetic_campaign(2, 4)}
+    study = train_and_judge(synthetic_campaign(6, 1), tests, tmp_path, tree_counts=(5, 50), forest_seeds=3)
     assert study.chosen.definition.representation == "polynomial" and len(study.candidates) == 6
-    assert study.chosen.evaluation.accuracy == 1.0 and study.test_points == 3 * len(CLASSES)
+    assert study.chosen.evaluation.accuracy == 1.0 and study.test_points == {"nominal": 33, "other": 22}
     names = {f.name for f in study.files}
-    assert names == {"model.joblib", "model.json", "confusion.csv", "tree_scan.csv", "confusion.png", "diagnosis.md"}
-    confusion = pd.read_csv(tmp_path / "confusion.csv", index_col=0)
+    assert names == {"model.joblib", "model.json", "confusion-nominal.csv", "confusion-other.csv", "conditions.csv",
+                     "seeds.csv", "tree_scan.csv", "confusion.png", "diagnosis.md"}
+    confusion = pd.read_csv(tmp_path / "confusion-other.csv", index_col=0)
     assert np.allclose(confusion.sum(axis=1), 1.0) and list(confusion.index) == list(CLASSES)
     assert set(pd.read_csv(tmp_path / "tree_scan.csv")["trees"]) == {5, 50}
-    assert "**Test accuracy: 100.00 %**" in (tmp_path / "diagnosis.md").read_text()
+    seeds = pd.read_csv(tmp_path / "seeds.csv")
+    assert list(seeds["seed"]) == [0, 1, 2] and set(seeds["trees"]) <= {5, 50}
+    conditions = pd.read_csv(tmp_path / "conditions.csv")
+    assert list(conditions["condition"]) == ["nominal", "other"]
+    assert np.allclose(conditions["seeds_mean"], seeds[["nominal", "other"]].mean())
+    assert "| nominal: 220 V, 0.02 V ADC noise, severities 0.1-0.9 of the band | 33 | 66 | 100.00 % |" in \
+        (tmp_path / "diagnosis.md").read_text()
 
 
 def test_the_diagnosis_slave_classifies_from_its_feature_inputs(tmp_path):

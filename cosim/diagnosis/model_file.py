@@ -2,7 +2,10 @@
 
 The JSON side file holds the feature definition and its fingerprint, the classes, the tree count and the
 versions of the packages that trained it. Loading refuses a model whose feature definition differs from the
-one the caller will feed it: a forest applied to other features answers, but its answers mean nothing.
+one the caller will feed it: a forest applied to other features answers, but its answers mean nothing. It
+refuses one pickled by another scikit-learn too: scikit-learn supports unpickling only with the version that
+pickled (another may load it with a warning, fail, or predict otherwise), and retraining from the committed
+campaign tables takes a minute.
 """
 
 from __future__ import annotations
@@ -39,7 +42,8 @@ def save_model(path: str | Path, model: Pipeline, definition: FeatureDefinition,
 
 def load_model(path: str | Path, expected: FeatureDefinition | None = None
                ) -> tuple[Pipeline, FeatureDefinition, dict]:
-    """The forest, its feature definition and metadata; a CosimError when missing or not for `expected`."""
+    """The forest, its feature definition and metadata; a CosimError when missing, not for `expected`, or
+    pickled by another scikit-learn than the installed one."""
     path = Path(path)
     try:
         metadata = json.loads(side_file(path).read_text())
@@ -51,6 +55,11 @@ def load_model(path: str | Path, expected: FeatureDefinition | None = None
     if expected is not None and definition != expected:
         raise CosimError(f"diagnosis model {path} was trained on features {definition.names}, not on "
                          f"{expected.names}; train it again for these features")
+    trained_with, installed = metadata.get("packages", {}).get("scikit-learn"), version("scikit-learn")
+    if trained_with != installed:
+        raise CosimError(f"diagnosis model {path} was trained with scikit-learn {trained_with}, not the installed "
+                         f"{installed}; retrain it from the committed campaign tables with `python -m cosim "
+                         f"diagnose --from-tables --out {path.parent}`")
     try:
         model = joblib.load(path)
     except (OSError, ValueError, EOFError) as error:
