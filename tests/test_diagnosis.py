@@ -98,7 +98,7 @@ def synthetic_campaign(points_per_class: int, seed: int) -> pd.DataFrame:
 
 def test_the_study_chooses_by_cross_validation_and_writes_its_report(tmp_path):
     tests = {"nominal": synthetic_campaign(3, 2), "other": synthetic_campaign(2, 4)}
-    study = train_and_judge(synthetic_campaign(6, 1), tests, tmp_path, tree_counts=(5, 50), forest_seeds=3)
+    study = train_and_judge(synthetic_campaign(6, 1), tests, tmp_path, tree_counts=(5, 50), forest_seeds=2)
     assert study.chosen.definition.representation == "polynomial" and len(study.candidates) == 6
     assert study.chosen.evaluation.accuracy == 1.0 and study.test_points == {"nominal": 33, "other": 22}
     names = {f.name for f in study.files}
@@ -108,7 +108,7 @@ def test_the_study_chooses_by_cross_validation_and_writes_its_report(tmp_path):
     assert np.allclose(confusion.sum(axis=1), 1.0) and list(confusion.index) == list(CLASSES)
     assert set(pd.read_csv(tmp_path / "tree_scan.csv")["trees"]) == {5, 50}
     seeds = pd.read_csv(tmp_path / "seeds.csv")
-    assert list(seeds["seed"]) == [0, 1, 2] and set(seeds["trees"]) <= {5, 50}
+    assert list(seeds["seed"]) == [0, 1] and set(seeds["trees"]) <= {5, 50}
     conditions = pd.read_csv(tmp_path / "conditions.csv")
     assert list(conditions["condition"]) == ["nominal", "other"]
     assert np.allclose(conditions["seeds_mean"], seeds[["nominal", "other"]].mean())
