@@ -26,3 +26,17 @@ def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, sev
     summary = result.summaries["diagnosis"]  # what `cosim run` prints: the class and since when
     named = float(summary.split("named ")[1].split(f"{expected} at ")[1].split(" s")[0])  # its first naming
     assert summary.startswith(f"class {expected} ({mode} ") and 180 < named <= first
+
+
+GRIDS = {"198V": "198.0", "220V": "220.0", "231V": "231.0",
+         "steps": "{ steps = [[0, 220], [200, 198], [330, 231], [460, 198], [590, 220]] }"}
+
+
+@pytest.mark.parametrize("grid", GRIDS.values(), ids=list(GRIDS))
+def test_a_healthy_plant_is_diagnosed_healthy_for_600_s_over_the_grid_range(tmp_path, grid):
+    """No false alarm anywhere in the grid range the paper specifies (-10 % .. +5 %), nor through its steps:
+    the identification scales its output by the measured grid voltage."""
+    scenario = load_scenario("fault-diagnosis", 720.0, ["fault.severity=0.0", f"source.signals.v_grid={grid}"])
+    frame = run(scenario, tmp_path, progress=False).frame.set_index("time")
+    assert (frame["fault.class"] == 1).all()
+    assert (frame["diagnosis.class"].loc[120:] == 1).all()  # 600 s from the first diagnosis on
