@@ -328,7 +328,6 @@ def test_a_plant_parameter_outside_its_declared_bounds_is_refused_naming_key_val
 
 def test_a_campaign_value_outside_the_declared_bounds_is_refused_before_any_point_runs(tmp_path):
     """Every point's values are checked, not only the first point's that the loader sees."""
-    from cosim.campaign.points import expand
     from cosim.campaign.runner import prepare_jobs
     from cosim.campaign.spec import load_campaign
     from cosim.errors import ScenarioError
@@ -338,7 +337,7 @@ def test_a_campaign_value_outside_the_declared_bounds_is_refused_before_any_poin
     campaign = load_campaign(scenario(tmp_path, text.replace("[0.4, 1.2]", "[0.4, 1.2, 2.5]"), "campaign.toml"))
     with pytest.raises(ScenarioError, match=re.escape("campaign.toml: grid.plant.Bl: point 4: 2.5 is above the "
                                                       "maximum 2.1 that the FMU declares for plant.Bl")):
-        prepare_jobs(campaign, expand(campaign))
+        prepare_jobs(campaign)
 
 
 # -- 13: point files --------------------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import pytest
 
 from cosim.errors import CosimError, ScenarioError
 from cosim.scenario import load_scenario
-from conftest import PLANT_FMU
+from conftest import PLANT_FMU, ROOT
 
 GOOD = f"""
 [simulation]
@@ -150,3 +150,12 @@ def test_a_connection_takes_a_factor_and_an_offset_and_step_can_be_overridden(tm
     assert "connections[0].factor: must be a finite number, not 'two'" in \
         error_of(tmp_path, GOOD.replace('to = "plant.va"', 'to = "plant.va"\nfactor = "two"'))
     assert "--step: must be positive, not -1" in error_of(tmp_path, GOOD, step=-1.0)
+
+
+def test_set_reaches_one_entry_of_a_table_parameter():
+    """`--set source.signals.v_grid=198` changes the grid and keeps the source's other signals."""
+    scenario = load_scenario(ROOT / "scenarios" / "fault-data.toml", sets=["source.signals.v_grid=198.0"])
+    signals = scenario.slaves["source"].parameters.signals
+    assert signals["v_grid"] == 198.0 and set(signals) == {"code", "v_grid", "Td"}
+    with pytest.raises(CosimError, match="adc"):
+        load_scenario(ROOT / "scenarios" / "fault-data.toml", sets=["adc.noise_std.x=1.0"])  # not a table
