@@ -111,7 +111,6 @@ def _pairs(a: pd.DataFrame, b: pd.DataFrame, prefix: str, mapping: Mapping[str, 
             if x and x in a.columns and x not in taken_a and x != "time":
                 pairs.append((x, y))
                 taken_a.add(x)
-                taken_b.add(y)
                 break
     return pairs
 
