@@ -225,3 +225,76 @@ def test_observers_finish_also_when_a_slave_fails():
     with pytest.raises(RuntimeError):
         Master({"f": Failing("f")}, [], 0.1).run(0.0, 1.0, observers=[finish])
     assert isinstance(finish.error, RuntimeError)
+
+
+# The stepping order and the loop search on graphs whose declaration order differs from the expected order
+# (issue 17).
+
+class Stub(PythonSlave):
+    """Variables declared from (name, causality, depends_on); does nothing."""
+
+    def __init__(self, name, *variables):
+        super().__init__(name)
+        for variable, causality, depends_on in variables:
+            self.declare(variable, causality, depends_on=depends_on)
+
+    def do_step(self, time, step):
+        pass
+
+
+def gain(name):
+    return Stub(name, ("u", Causality.INPUT, None), ("y", Causality.OUTPUT, ["u"]))
+
+
+def split(name):
+    """y1 depends on u1, y2 on nothing: binding connections can cycle between slaves without an algebraic loop."""
+    return Stub(name, ("u1", Causality.INPUT, None), ("y1", Causality.OUTPUT, ["u1"]), ("y2", Causality.OUTPUT, []))
+
+
+def test_a_chain_declared_backwards_steps_from_its_source():
+    slaves = {"idle": Integrator("idle"), "c": gain("c"), "b": gain("b"), "a": Ramp("a")}
+    chain = [Connection("b", "y", "c", "u"), Connection("a", "y", "b", "u")]
+    assert gauss_seidel_order(slaves, chain) == ["idle", "a", "b", "c"]
+    assert fresh_connections(slaves, chain, ["idle", "a", "b", "c"]) == [True, True]
+    assert fresh_connections(slaves, chain, ["c", "b", "a", "idle"]) == [False, False]
+
+
+def test_a_held_connection_leaves_the_declaration_order():
+    slaves = {"plant": Integrator("plant"), "ramp": Ramp("ramp")}
+    connection = [Connection("ramp", "y", "plant", "u")]
+    assert gauss_seidel_order(slaves, connection) == ["plant", "ramp"]
+    assert fresh_connections(slaves, connection, ["ramp", "plant"]) == [False]
+
+
+@pytest.mark.parametrize("declared", [["a", "b"], ["b", "a"]])
+def test_a_binding_cycle_between_slaves_steps_its_first_declared_slave_first(declared):
+    made = {"a": split("a"), "b": gain("b")}
+    slaves = {name: made[name] for name in declared}
+    cycle = [Connection("a", "y2", "b", "u"), Connection("b", "y", "a", "u1")]
+    assert find_algebraic_loop(slaves, cycle) is None
+    order = gauss_seidel_order(slaves, cycle)
+    assert order == declared
+    assert fresh_connections(slaves, cycle, order) == ([True, False] if declared[0] == "a" else [False, True])
+    tail = Connection("b", "y", "c", "u")  # c, declared after the cycle, is fed fresh by it
+    assert gauss_seidel_order({**slaves, "c": gain("c")}, cycle + [tail]) == declared + ["c"]
+
+
+def test_a_slave_feeding_itself_neither_binds_nor_moves():
+    slaves = {"late": gain("late"), "self": split("self")}
+    own = [Connection("self", "y2", "self", "u1"), Connection("self", "y2", "late", "u")]
+    assert gauss_seidel_order(slaves, own) == ["self", "late"]
+    assert fresh_connections(slaves, own, ["self", "late"]) == [False, True]
+
+
+def test_the_algebraic_loop_is_the_cycle_alone_after_a_dead_end_and_a_diamond_is_none():
+    slaves = {"g1": gain("g1"), "g2": gain("g2"), "g3": gain("g3")}
+    loop = [Connection("g1", "y", "g3", "u"), Connection("g1", "y", "g2", "u"), Connection("g2", "y", "g1", "u")]
+    assert find_algebraic_loop(slaves, loop) == ["g1.y", "g2.u", "g2.y", "g1.u", "g1.y"]
+    with pytest.raises(AlgebraicLoopError) as error:
+        Master(slaves, loop, 0.1)
+    assert str(error.value) == "algebraic loop between direct-feedthrough slaves: g1.y -> g2.u -> g2.y -> g1.u -> g1.y"
+    adder = Stub("sum", ("a", Causality.INPUT, None), ("b", Causality.INPUT, None), ("y", Causality.OUTPUT, ["a", "b"]))
+    diamond = {"g1": gain("g1"), "g2": gain("g2"), "sum": adder}
+    edges = [Connection("g1", "y", "g2", "u"), Connection("g2", "y", "sum", "a"), Connection("g1", "y", "sum", "b")]
+    assert find_algebraic_loop(diamond, edges) is None
+    assert gauss_seidel_order(diamond, edges) == ["g1", "g2", "sum"]
