@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, SimulationError
 from cosim.master import Master, Observer
 from cosim.ordering import (AlgebraicLoopError, Connection, find_algebraic_loop, fresh_connections,
                             gauss_seidel_order)
-from cosim.slaves.base import Causality
+from cosim.slaves.base import Causality, Terminated
 from cosim.slaves.python_slave import PythonSlave
 
 
@@ -108,7 +108,7 @@ def test_one_producer_feeds_a_feedthrough_input_fresh_and_another_input_held():
 ORDER_OF_GRAPH = """
 import json, sys
 from cosim.ordering import Connection, gauss_seidel_order
-from cosim.slaves.base import Causality
+from cosim.slaves.base import Causality, Terminated
 from cosim.slaves.python_slave import PythonSlave
 
 class Stub(PythonSlave):
@@ -298,3 +298,233 @@ def test_the_algebraic_loop_is_the_cycle_alone_after_a_dead_end_and_a_diamond_is
     edges = [Connection("g1", "y", "g2", "u"), Connection("g2", "y", "sum", "a"), Connection("g1", "y", "sum", "b")]
     assert find_algebraic_loop(diamond, edges) is None
     assert gauss_seidel_order(diamond, edges) == ["g1", "g2", "sum"]
+
+
+# The master's contract written out call by call (issue 17): its checks and their messages, when each slave
+# steps and with which input, the observers' and manipulators' calls, termination and the end of a run.
+
+class Probe(PythonSlave):
+    """Records every do_step as (time, step, u); y = u when `feedthrough`, so the input is taken fresh."""
+
+    def __init__(self, name, feedthrough=False, stop_at=None):
+        super().__init__(name)
+        self.u = self.declare("u", Causality.INPUT)
+        self.y = self.declare("y", Causality.OUTPUT, depends_on=["u"] if feedthrough else [])
+        self.calls, self.stop_at, self.terminated = [], stop_at, 0
+
+    def do_step(self, time, step):
+        self.calls.append((round(time, 9), round(step, 9), float(self.values[self.u])))
+        if self.stop_at is not None and time >= self.stop_at - 1e-9:
+            raise Terminated(self.name, time + step)
+
+    def terminate(self):
+        self.terminated += 1
+
+
+class Log(Observer):
+    """Every call an observer or manipulator gets, in order."""
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def start(self, master, time):
+        self.calls.append(("start", round(time, 9)))
+
+    def observe(self, step_index, time):
+        self.calls.append(("observe", step_index, round(time, 9)))
+
+    def manipulate(self, step_index, time):
+        self.calls.append(("manipulate", step_index, round(time, 9)))
+
+    def terminated(self, step_index, time, request):
+        self.calls.append(("terminated", step_index, round(time, 9), request.slave))
+
+    def finish(self, error):
+        self.calls.append(("finish", error))
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (([], [], 0.1), "Master(): slaves must be Mapping, not list []"),
+    (({"a": 3}, [], 0.1), "Master(): slaves['a'] must be Slave, not int 3"),
+    (({}, "x", 0.1), "Master(): connections must be list or tuple, not str 'x'"),
+    (({}, [("a", "y", "b", "u")], 0.1), "Master(): connections[...] must be Connection, not tuple "
+                                        "('a', 'y', 'b', 'u')"),
+    (({}, [], "0.1"), "Master(): step must be int or float, not str '0.1'"),
+    (({}, [], 0.1, "jacoby"), "unknown master algorithm 'jacoby' (use gauss-seidel or jacobi)"),
+    (({}, [], 0.0), "the communication step must be positive, not 0.0"),
+    (({}, [], -1), "the communication step must be positive, not -1"),
+    (({}, [], float("inf")), "the communication step must be positive, not inf"),
+    (({}, [], float("nan")), "the communication step must be positive, not nan"),
+])
+def test_the_master_checks_its_arguments_with_messages(arguments, message):
+    with pytest.raises(CosimError) as error:
+        Master(*arguments)
+    assert str(error.value) == message
+
+
+def test_step_multiples_are_positive_integers():
+    with pytest.raises(CosimError) as error:
+        Master({"r": Ramp("r"), "s": Ramp("s")}, [], 0.1, step_multiples={"s": 0})
+    assert str(error.value) == "slave 's': step_multiple must be a positive integer, not 0"
+    master = Master({"r": Ramp("r"), "s": Ramp("s")}, [], 1e-300, "jacobi", step_multiples={"s": 2.7})
+    assert master.step_multiples == {"r": 1, "s": 2} and master.step == 1e-300 and master.algorithm == "jacobi"
+    assert master.terminated is None and master.connections == [] and list(master.slaves) == ["r", "s"]
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (("0", 1.0), "Master.run(): start_time must be int or float, not str '0'"),
+    ((0.0, None), "Master.run(): stop_time must be int or float, not NoneType None"),
+    ((float("-inf"), 1.0), "Master.run(): start_time must be finite, not -inf"),
+    ((0.0, float("nan")), "Master.run(): stop_time must be finite, not nan"),
+    ((0.0, 1.0, []), "Master.run(): start_values must be Mapping or None, not list []"),
+    ((0.0, 1.0, None, Log([])), "Master.run(): observers must be list or tuple, not Log"),
+    ((0.0, 1.0, None, [object()]), "Master.run(): observers must hold objects with a observe() method (see "
+                                   "cosim.master), not object"),
+    ((0.0, 1.0, None, (), [Observer()]), "Master.run(): manipulators must hold objects with a manipulate() "
+                                         "method (see cosim.master), not Observer"),
+    ((1.0, 1.0), "the stop time (1.0) must be after the start time (1.0)"),
+    ((0.0, 0.25), "the run from 0 to 0.25 s is not a whole number of communication steps of 0.1 s"),
+    ((0.0, 1.0 + 2e-9), "the run from 0 to 1 s is not a whole number of communication steps of 0.1 s"),
+])
+def test_a_run_checks_its_arguments_with_messages(arguments, message):
+    with pytest.raises(CosimError) as error:
+        Master({"r": Ramp("r")}, [], 0.1).run(*arguments)
+    assert str(error.value).startswith(message)
+
+
+def test_a_run_a_hair_off_a_whole_number_of_steps_is_taken_and_an_absurd_one_is_not():
+    probe = Probe("p")
+    assert Master({"p": probe}, [], 0.1).run(0.0, 0.3 + 5e-10) == pytest.approx(0.3)
+    assert len(probe.calls) == 3
+    with pytest.raises(CosimError, match="not a whole number"):
+        Master({"p": Probe("p")}, [], 1e-300).run(0.0, 1.0)  # 1e300 steps
+    with pytest.raises(CosimError, match="not a whole number"):
+        Master({"p": Probe("p")}, [], 0.1).run(0.0, 0.04)  # no step at all
+
+
+def test_every_call_of_a_run_in_order_from_a_start_time_that_is_not_zero():
+    calls = []
+    ramp, probe = Ramp("ramp"), Probe("probe", feedthrough=True)
+    master = Master({"probe": probe, "ramp": ramp}, [Connection("ramp", "y", "probe", "u")], 0.5)
+    assert master.order == ["ramp", "probe"] and master.fresh == [True]
+    end = master.run(2.0, 3.5, {"ramp": {"y": 7.0}, "nobody": {"x": 1.0}}, [Log(calls)], [Log(calls)])
+    assert end == 3.5 and master.terminated is None and probe.terminated == 1
+    assert calls == [("start", 2.0), ("start", 2.0),
+                     ("manipulate", 0, 2.0), ("observe", 1, 2.5),
+                     ("manipulate", 1, 2.5), ("observe", 2, 3.0),
+                     ("manipulate", 2, 3.0), ("observe", 3, 3.5), ("finish", None)]
+    assert probe.calls == [(2.0, 0.5, 2.5), (2.5, 0.5, 3.0), (3.0, 0.5, 3.5)]  # fresh: the ramp's new value
+    assert probe.values[probe.u] == 3.5
+    jacobi = Probe("probe", feedthrough=True)
+    master = Master({"probe": jacobi, "ramp": Ramp("ramp")}, [Connection("ramp", "y", "probe", "u")], 0.5, "jacobi")
+    assert master.fresh == [False]
+    master.run(2.0, 3.5, {"ramp": {"y": 7.0}})
+    assert jacobi.calls == [(2.0, 0.5, 7.0), (2.5, 0.5, 2.5), (3.0, 0.5, 3.0)]  # the value at the step's start
+
+
+@pytest.mark.parametrize("feedthrough, inputs", [(False, [0.0, 3.5, 5.0]), (True, [3.5, 5.0, 5.5])])
+def test_a_multi_rate_slave_takes_held_inputs_at_its_macro_step_start_and_fresh_ones_before_it_steps(
+        feedthrough, inputs):
+    """h = 0.5 from t = 2, seven steps, multiple 3: macro steps [2, 3.5], [3.5, 5], and the last cut to 0.5."""
+    probe = Probe("probe", feedthrough)
+    calls = []
+    Master({"probe": probe, "ramp": Ramp("ramp")}, [Connection("ramp", "y", "probe", "u")], 0.5,
+           step_multiples={"probe": 3}).run(2.0, 5.5, observers=[Log(calls)])
+    assert [(t, h) for t, h, _ in probe.calls] == [(2.0, 1.5), (3.5, 1.5), (5.0, 0.5)]
+    assert [u for *_, u in probe.calls] == inputs
+    assert [c[1] for c in calls if c[0] == "observe"] == list(range(1, 8))
+
+
+def test_two_multi_rate_slaves_and_a_last_step_that_ends_each_macro_step():
+    fast, slow = Probe("fast"), Probe("slow")
+    Master({"fast": fast, "slow": slow}, [], 1.0, step_multiples={"fast": 2, "slow": 4}).run(0.0, 6.0)
+    assert [(t, h) for t, h, _ in fast.calls] == [(0.0, 2.0), (2.0, 2.0), (4.0, 2.0)]
+    assert [(t, h) for t, h, _ in slow.calls] == [(0.0, 4.0), (4.0, 2.0)]
+    held = Probe("held")
+    Master({"ramp": Ramp("ramp"), "held": held}, [Connection("ramp", "y", "held", "u")], 1.0,
+           step_multiples={"held": 2}).run(0.0, 5.0)
+    assert held.calls == [(0.0, 2.0, 0.0), (2.0, 2.0, 2.0), (4.0, 1.0, 4.0)]
+
+
+def test_a_slave_that_asks_to_terminate_ends_the_run_after_the_others_made_their_step():
+    calls = []
+    first, asking, after = Probe("first"), Probe("asking", stop_at=1.0), Probe("after", stop_at=1.0)
+    master = Master({"first": first, "asking": asking, "after": after}, [], 0.5)
+    end = master.run(0.0, 3.0, observers=[Log(calls)])
+    assert end == 1.5 and master.terminated.slave == "asking"
+    assert [len(p.calls) for p in (first, asking, after)] == [3, 3, 3]  # 'after' asked too: ignored
+    assert calls[-3:] == [("observe", 3, 1.5), ("terminated", 3, 1.5, "asking"), ("finish", None)]
+    assert [c for c in calls if c[0] == "observe"] == [("observe", 1, 0.5), ("observe", 2, 1.0),
+                                                       ("observe", 3, 1.5)]
+    assert all(p.terminated == 1 for p in (first, asking, after))
+
+
+def test_a_termination_in_the_last_step_or_of_a_multi_rate_slave():
+    calls = []
+    last, other = Probe("last", stop_at=2.5), Probe("other")
+    master = Master({"last": last, "other": other}, [], 0.5)
+    assert master.run(0.0, 3.0, observers=[Log(calls)]) == 3.0
+    assert calls[-3:] == [("observe", 6, 3.0), ("terminated", 6, 3.0, "last"), ("finish", None)]
+    assert len(other.calls) == 6
+    slow, fast = Probe("slow", stop_at=1.0), Probe("fast")
+    master = Master({"slow": slow, "fast": fast}, [], 0.5, step_multiples={"slow": 2})
+    assert master.run(0.0, 4.0) == 2.0 and slow.calls == [(0.0, 1.0, 0.0), (1.0, 1.0, 0.0)]
+    assert [t for t, *_ in fast.calls] == [0.0, 0.5, 1.0, 1.5]
+
+
+def test_a_termination_from_a_held_transfer_ends_the_run_before_the_step():
+    class Refusing(Probe):
+        def transfer(self, names, reader):
+            pull = super().transfer(names, reader)
+
+            def checked():
+                if reader()[0] >= 1.0:
+                    raise Terminated(self.name, reader()[0])
+                pull()
+            return checked
+
+    calls = []
+    refusing, ramp = Refusing("refusing"), Ramp("ramp")
+    master = Master({"refusing": refusing, "ramp": ramp}, [Connection("ramp", "y", "refusing", "u")], 0.5,
+                    step_multiples={"refusing": 2})  # its macro step [1, 2] begins at k = 2 with ramp(1) = 1
+    assert master.fresh == [False] and master.run(0.0, 3.0, observers=[Log(calls)]) == 1.0
+    assert refusing.calls == [(0.0, 1.0, 0.0)] and calls[-2:] == [("terminated", 2, 1.0, "refusing"),
+                                                                  ("finish", None)]
+    assert calls[-3] == ("observe", 2, 1.0)
+
+
+def test_a_termination_during_initialization_is_an_error():
+    class Early(Probe):
+        def start(self):
+            raise Terminated(self.name, 0.0)
+
+    with pytest.raises(SimulationError) as error:
+        Master({"e": Early("e")}, [], 0.5).run(0.0, 1.0)
+    assert str(error.value) == "terminated by 'e' at t = 0 during initialization: there is nothing to run"
+
+
+def test_every_slave_terminates_and_every_observer_finishes_whatever_failed():
+    class Stubborn(Probe):
+        def terminate(self):
+            super().terminate()
+            raise OSError("cannot close")
+
+    class Broken(Log):
+        def finish(self, error):
+            super().finish(error)
+            raise ValueError("disk full")
+
+    calls, second = [], Probe("second")
+    stubborn = Stubborn("stubborn")
+    assert Master({"stubborn": stubborn, "second": second}, [], 0.5).run(0.0, 1.0, observers=[Log(calls)]) == 1.0
+    assert stubborn.terminated == second.terminated == 1 and isinstance(calls[-1][1], OSError)
+    first, later = [], []
+    with pytest.raises(ValueError, match="disk full"):
+        Master({"p": Probe("p")}, [], 0.5).run(0.0, 1.0, observers=[Broken(first), Log(later)])
+    assert first[-1] == ("finish", None) and later[-1] == ("finish", None)
+    failing = Probe("failing", stop_at=0.5)
+    failing.do_step = lambda time, step: (_ for _ in ()).throw(RuntimeError("broken"))
+    seen = []
+    with pytest.raises(RuntimeError, match="broken"):
+        Master({"failing": failing}, [], 0.5).run(0.0, 1.0, observers=[Broken(seen)])
+    assert isinstance(seen[-1][1], RuntimeError) and failing.terminated == 1
