@@ -10,7 +10,7 @@ from pathlib import Path
 
 RUN = Path(__file__).resolve().parent / "mutation" / "run.py"
 _spec = importlib.util.spec_from_file_location("mutation_run", RUN)
-mutation = importlib.util.module_from_spec(_spec)
+mutation = sys.modules["mutation_run"] = importlib.util.module_from_spec(_spec)  # dataclasses look it up
 _spec.loader.exec_module(mutation)
 
 
