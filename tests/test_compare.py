@@ -236,6 +236,9 @@ def test_compare_files_reads_both_csvs_with_nan_and_text(tmp_path):
     comparison = compare_files(tmp_path / "a.csv", tmp_path / "b.csv")
     assert comparison.passed and [s.exact for s in comparison.signals] == [False, True]
     assert not compare_files(tmp_path / "a.csv", tmp_path / "b.csv", rtol=1e-4).passed
+    (tmp_path / "c.csv").write_text("time,y\n0,1.002\n")  # outside the default 1e-3 of 1
+    (tmp_path / "d.csv").write_text("time,y\n0,1\n")
+    assert not compare_files(tmp_path / "c.csv", tmp_path / "d.csv").passed
     mapped = compare_files(tmp_path / "a.csv", tmp_path / "b.csv", 1e-3, 1e-6, "", {"s": "y"})
     assert [s.a_name for s in mapped.signals] == ["s"]
 

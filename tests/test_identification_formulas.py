@@ -238,8 +238,12 @@ def test_the_model_views_of_theta():
     assert model.order == ArxOrder(2, 2, 3) and list(model.theta) == [-1.5, 0.5, 0.3, 0.1]
     assert model.integrator_gain() == pytest.approx(0.4 / (1.5 - 2 * 0.5))  # -(sum i a_i) = 0.5
     assert np.isnan(ArxModel(np.array([-1.0, 0.5]) * 0 + np.array([2.0, -1.0]), np.array([1.0])).integrator_gain())
-    assert str(ArxModel(np.array([-0.5]), np.array([2.0, 1e-7]), d=2)) == "A = 1 -0.5 z^-1;  B = +2 z^-1 +1e-07 z^-2;  d = 2"
+    assert str(ArxModel(np.array([-0.5, 0.25]), np.array([2.0, 1e-7]), d=2)) == \
+        "A = 1 -0.5 z^-1 +0.25 z^-2;  B = +2 z^-1 +1e-07 z^-2;  d = 2"
     assert list(ArxModel(np.array([]), np.array([0.0, 2.0, 1.0])).zeros()) == [-0.5]
+    assert sorted(ArxModel(np.array([]), np.array([2.0, 1.0, 0.0])).zeros().real) == [-0.5, 0.0]
+    lagging = ArxModel(np.array([-0.5, 0.06]), np.array([2.0]), dt=0.1).transfer_function()  # na > nb + d
+    assert lagging.num[0][0] == pytest.approx([2.0, 0.0]) and lagging.den[0][0] == pytest.approx([1.0, -0.5, 0.06])
     assert len(ArxModel(np.array([]), np.array([3.0])).zeros()) == 0
     assert len(ArxModel(np.array([]), np.array([3.0])).poles()) == 0
     assert ArxModel(np.array([]), np.array([3.0])).with_integrator().b == pytest.approx([3.0])
@@ -284,7 +288,12 @@ def test_the_order_scan_is_eq_4_and_5_and_the_f_test_on_the_same_samples():
     assert np.isnan(scan.table["F"].iloc[2]) and np.isnan(scan.table["p_value"].iloc[2])
     assert scan.chosen == 2  # order 2 is the plant's: 1 -> 2 significant, 2 -> 3 not
     assert scan.table["p_value"].iloc[0] < 0.05 < scan.table["p_value"].iloc[1]
-    assert "stops falling at order 2" in scan.explain() and "p = " in scan.explain()
+    row = scan.table.iloc[1]
+    best_fpe = int(scan.table["order"].iloc[int(np.argmin(scan.table["FPE"]))])
+    assert scan.explain() == (
+        f"the output-error variance stops falling at order 2 ({row['output_error_variance']:.5g}; going to 3: "
+        f"F = {row['F']:.3g}, p = {row['p_value']:.3g} > 0.05); the equation-error FPE is lowest at order "
+        f"{best_fpe}, the top of the scan or near it")
 
 
 def test_an_order_scan_that_keeps_falling_chooses_its_top_and_says_so():

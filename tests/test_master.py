@@ -528,3 +528,19 @@ def test_every_slave_terminates_and_every_observer_finishes_whatever_failed():
     with pytest.raises(RuntimeError, match="broken"):
         Master({"failing": failing}, [], 0.5).run(0.0, 1.0, observers=[Broken(seen)])
     assert isinstance(seen[-1][1], RuntimeError) and failing.terminated == 1
+
+
+def test_two_held_groups_both_arrive():
+    ramp, first, second = Ramp("ramp"), Probe("first"), Probe("second")
+    Master({"first": first, "second": second, "ramp": ramp},
+           [Connection("ramp", "y", "first", "u"), Connection("ramp", "y", "second", "u")], 0.5).run(0.0, 1.5)
+    assert [u for *_, u in first.calls] == [u for *_, u in second.calls] == [0.0, 0.5, 1.0]
+
+
+def test_a_termination_in_the_first_step_or_with_a_slow_slave_after_the_asking_one():
+    asking, slow = Probe("asking", stop_at=0.0), Probe("slow")
+    master = Master({"asking": asking, "slow": slow}, [], 0.5, step_multiples={"slow": 2})
+    assert master.run(0.0, 3.0) == 0.5 and slow.calls == []  # slow's first macro step ends at k = 1
+    asking, slow = Probe("asking", stop_at=1.0), Probe("slow")
+    master = Master({"asking": asking, "slow": slow}, [], 0.5, step_multiples={"slow": 3})
+    assert master.run(0.0, 6.0) == 1.5 and slow.calls == [(0.0, 1.5, 0.0)]  # due at k = 2, lag 2
