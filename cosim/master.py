@@ -215,7 +215,6 @@ class Master:
         if steps < 1 or abs(steps * self.step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
             raise CosimError(f"the run from {start_time:g} to {stop_time:g} s is not a whole number of "
                              f"communication steps of {self.step:g} s")
-        time = start_time
         error: BaseException | None = None
         self.terminated = None
         try:

@@ -328,6 +328,7 @@ class Log(Observer):
         self.calls = calls
 
     def start(self, master, time):
+        self.master = master
         self.calls.append(("start", round(time, 9)))
 
     def observe(self, step_index, time):
@@ -407,7 +408,9 @@ def test_every_call_of_a_run_in_order_from_a_start_time_that_is_not_zero():
     ramp, probe = Ramp("ramp"), Probe("probe", feedthrough=True)
     master = Master({"probe": probe, "ramp": ramp}, [Connection("ramp", "y", "probe", "u")], 0.5)
     assert master.order == ["ramp", "probe"] and master.fresh == [True]
-    end = master.run(2.0, 3.5, {"ramp": {"y": 7.0}, "nobody": {"x": 1.0}}, [Log(calls)], [Log(calls)])
+    observer, manipulator = Log(calls), Log(calls)
+    end = master.run(2.0, 3.5, {"ramp": {"y": 7.0}, "nobody": {"x": 1.0}}, [observer], [manipulator])
+    assert observer.master is master and manipulator.master is master
     assert end == 3.5 and master.terminated is None and probe.terminated == 1
     assert calls == [("start", 2.0), ("start", 2.0),
                      ("manipulate", 0, 2.0), ("observe", 1, 2.5),
@@ -490,7 +493,7 @@ def test_a_termination_from_a_held_transfer_ends_the_run_before_the_step():
     assert master.fresh == [False] and master.run(0.0, 3.0, observers=[Log(calls)]) == 1.0
     assert refusing.calls == [(0.0, 1.0, 0.0)] and calls[-2:] == [("terminated", 2, 1.0, "refusing"),
                                                                   ("finish", None)]
-    assert calls[-3] == ("observe", 2, 1.0)
+    assert [c for c in calls if c[0] == "observe"] == [("observe", 1, 0.5), ("observe", 2, 1.0)]  # no repeat
 
 
 def test_a_termination_during_initialization_is_an_error():
@@ -544,3 +547,13 @@ def test_a_termination_in_the_first_step_or_with_a_slow_slave_after_the_asking_o
     asking, slow = Probe("asking", stop_at=1.0), Probe("slow")
     master = Master({"asking": asking, "slow": slow}, [], 0.5, step_multiples={"slow": 3})
     assert master.run(0.0, 6.0) == 1.5 and slow.calls == [(0.0, 1.5, 0.0)]  # due at k = 2, lag 2
+
+
+def test_a_run_of_one_step_and_the_tolerance_of_the_step_count():
+    probe = Probe("p")
+    assert Master({"p": probe}, [], 0.5).run(0.0, 0.5) == 0.5 and probe.calls == [(0.0, 0.5, 0.0)]
+    long = Probe("long")
+    assert Master({"long": long}, [], 0.5).run(0.0, 1000.0 + 1e-7) == 1000.0  # within 1e-9 of |stop|
+    assert len(long.calls) == 2000
+    with pytest.raises(CosimError, match="not a whole number"):  # 1e17 steps of 1e-22 s, whatever the span
+        Master({"p": Probe("p")}, [], 1e-22).run(1e10 - 1e-5, 1e10)
