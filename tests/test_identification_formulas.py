@@ -97,6 +97,20 @@ def test_the_start_up_is_rls_and_each_method_then_takes_its_own_step():
     assert methods["OEAC"]._yhat[0] == pytest.approx(oeac @ phi)
     assert methods["OEAC"]._errors[0] == pytest.approx(y[t] - oeac @ phi)
     assert methods["IVAM"]._y_iv[0] == pytest.approx(iv @ phi)
+    # the second step: the a posteriori predictions and output errors of the first now enter
+    s = t + 1
+    for name, first, gain, c in (("OEFC", oefc, f, theta[:2]), ("OEAC", oeac, extended_f, theta[:2] + step[4:])):
+        yhat, errors = np.array([first @ phi, y[t - 1]]), np.array([y[t] - first @ phi, 0.0])
+        phi2 = np.array([-yhat[0], -yhat[1], u[s - 2], u[s - 3]])
+        if name == "OEFC":
+            gain = gain - np.outer(gain @ phi, phi @ gain) / (1 + phi @ gain @ phi)
+            expected = first + gain @ phi2 * (y[s] - first @ phi2 + c @ errors) / (1 + phi2 @ gain @ phi2)
+        else:
+            gain = gain - np.outer(gain @ phi_e, phi_e @ gain) / (1 + phi_e @ gain @ phi_e)
+            phi_e2 = np.r_[phi2, -errors]
+            expected = (np.r_[first, c] + gain @ phi_e2 * (y[s] - np.r_[first, c] @ phi_e2) /
+                        (1 + phi_e2 @ gain @ phi_e2))[:4]
+        assert methods[name].update(u[s], y[s]) == pytest.approx(expected, rel=1e-9), name
 
 
 def test_the_default_start_up_is_twelve_times_the_larger_lag():
@@ -189,8 +203,17 @@ def test_change_detection_options_at_their_boundaries(ratio, short, long, fine):
         detector = ChangeDetector(ratio, short, long)
         assert (detector.ratio, detector.short, detector.long) == (ratio, short, long)
     else:
-        with pytest.raises(ValueError, match="ratio above 1 and 1 <= short < long"):
+        with pytest.raises(ValueError, match=r"^change detection needs a ratio above 1 and 1 <= short < long samples$"):
             ChangeDetector(ratio, short, long)
+
+
+def test_change_detection_flags_a_rise_strictly_above_the_ratio():
+    """Three zero errors, then 1: the short mean is 1/2, the long one 1/4, exactly twice."""
+    at, above = ChangeDetector(2.0, short=2, long=4), ChangeDetector(2.0 - 1e-9, short=2, long=4)
+    assert [at(e) for e in (0.0, 0.0, 0.0, 1.0)] == [False] * 4
+    assert [above(e) for e in (0.0, 0.0, 0.0, 1.0)] == [False, False, False, True]
+    default = ChangeDetector(2.0)
+    assert (default.short, default.long, default._quiet) == (20, 500, 500)
 
 
 def test_change_detection_means_and_its_quiet_time():
@@ -368,7 +391,9 @@ def test_the_pool_ranks_by_failures_then_score_then_variance_then_listing():
     assert keys == sorted(keys)
     twins = [c for c in pool if c.method == "RLS"]
     assert np.array_equal(twins[0].model.theta, twins[1].model.theta)
-    everything = run_pool(u, y, ORDER, methods=("OE",), validation_samples=10 ** 6, dt=0.01, lambda1=0.9)
-    assert everything[0].validation.samples == 397 and everything[0].model.dt == 0.01
+    assert {c.method: c.validation.test for c in pool} == {"RLS": "whiteness", "OE": "uncorrelation"}
+    everything = run_pool(u, y, ORDER, methods=("OE", "IVAM"), validation_samples=10 ** 6, dt=0.01, lambda1=0.9)
+    assert [c.validation.samples for c in everything] == [397, 397] and [c.model.dt for c in everything] == [0.01] * 2
+    assert [c.validation.test for c in everything] == ["uncorrelation"] * 2
     forgetful = run_pool(u, y, ORDER, methods=("RLS",), lambda1=0.9)[0]
     assert forgetful.validation.samples == 397 and not np.allclose(forgetful.model.theta, twins[0].model.theta)
