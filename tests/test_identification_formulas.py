@@ -309,6 +309,7 @@ def test_the_order_scan_is_eq_4_and_5_and_the_f_test_on_the_same_samples():
         assert scan.table["F"].iloc[i] == pytest.approx(f, rel=1e-9)
         assert scan.table["p_value"].iloc[i] == pytest.approx(scipy.stats.f.sf(f, 2, n - p[i + 1]), rel=1e-9)
     assert np.isnan(scan.table["F"].iloc[2]) and np.isnan(scan.table["p_value"].iloc[2])
+    assert scan.table["output_error_variance"].iloc[1] == pytest.approx(0.05 ** 2, rel=0.2)  # the noise floor
     assert scan.chosen == 2  # order 2 is the plant's: 1 -> 2 significant, 2 -> 3 not
     assert scan.table["p_value"].iloc[0] < 0.05 < scan.table["p_value"].iloc[1]
     row = scan.table.iloc[1]
@@ -319,12 +320,26 @@ def test_the_order_scan_is_eq_4_and_5_and_the_f_test_on_the_same_samples():
         f"{best_fpe}, the top of the scan or near it")
 
 
+def test_the_scan_judges_every_order_after_the_transient_and_the_lags_of_its_top_order():
+    u, y = plant_data(n=400, noise=0.05, seed=7)
+    y = y + 3.0 * 0.8 ** np.arange(400)  # the plant was not at rest: the model from rest cannot follow that
+    judged = scan_orders(u, y, orders=[2], d=1, transient=30).table.iloc[0]
+    assert judged["output_error_variance"] < 1.5 * 0.05 ** 2
+    default = scan_orders(u, y, orders=[1], d=1).table.iloc[0]  # transient 50
+    phi = np.column_stack([-y[49:399], u[48:398]])
+    theta, *_ = np.linalg.lstsq(phi, y[50:], rcond=None)
+    assert default["variance"] == pytest.approx(np.mean((y[50:] - phi @ theta) ** 2), rel=1e-9)
+    deep = scan_orders(u, y, orders=[1, 2], d=4, transient=2).table  # its top needs 2 + 4 lags
+    assert deep["AIC"].iloc[0] == pytest.approx(np.log(deep["variance"].iloc[0]) + 2 * 2 / (400 - 6), rel=1e-12)
+
+
 def test_an_order_scan_that_keeps_falling_chooses_its_top_and_says_so():
     u, y = plant_data(n=400, noise=0.01, seed=4)
     scan = scan_orders(u, y, orders=[1], d=1, transient=5)
     assert scan.chosen == 1 and "the scan's top, the data ask for more" in scan.explain()
     for orders, alpha in (([0, 1], 0.01), ([], 0.01), ([1], 0.0), ([1], 1.0)):
-        with pytest.raises(ValueError, match="orders from 1 on and a significance level between 0 and 1"):
+        with pytest.raises(ValueError, match=r"^the scan needs orders from 1 on and a significance level between 0 "
+                                             r"and 1$"):
             scan_orders(u, y, orders=orders, alpha=alpha)
 
 
