@@ -4,6 +4,8 @@ statistics on residuals with known answers, and every validated parameter at its
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.stats
@@ -176,6 +178,11 @@ def test_a_change_resets_the_gain_to_its_start():
     psi = psi_of(u, y, t)
     reset_then_adapted = (7.0 * np.eye(4) - np.outer(7.0 * psi, 7.0 * psi) / (0.99 + 7.0 * psi @ psi)) / 0.99
     assert estimator.F == pytest.approx(reset_then_adapted, rel=1e-6)
+    always = RLS(ORDER)
+    always.change = lambda error: True  # a detector that flags every sample: every sample resets
+    for t in range(10):
+        always.update(u[t], y[t])
+    assert always.resets == 10 - ORDER.lags
 
 
 @pytest.mark.parametrize("options, message", [
@@ -184,11 +191,17 @@ def test_a_change_resets_the_gain_to_its_start():
     ({"outlier": 0.0}, "outlier threshold"), ({"outlier_hold": 0}, "outlier_hold at least 1"),
 ])
 def test_estimator_options_are_checked_at_their_boundaries(options, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=message) as error:
         RLS(ORDER, **options)
+    assert str(error.value) in ("forgetting factors lambda1 and lambda0 must lie in (0, 1]",
+                                "the outlier threshold must be positive and outlier_hold at least 1 sample")
 
 
 def test_estimator_options_just_inside_their_boundaries_are_taken():
+    default = RLS(ORDER)
+    assert (default.hold_when_idle, default.outlier, default.outlier_hold, default.change) == (False, None, 40, None)
+    detecting = RLS(ORDER, reset_on_change=3.0)
+    assert isinstance(detecting.change, ChangeDetector) and detecting.change.ratio == 3.0
     estimator = RLS(ORDER, lambda1=1.0, lambda0=1e-9, outlier=1e-9, outlier_hold=1)
     assert (estimator.lambda1, estimator.lambda0, estimator.outlier, estimator.outlier_hold) == (1.0, 1e-9, 1e-9, 1)
     assert RLS(ORDER, lambda1=1e-9, lambda0=1.0).lambda1 == 1e-9
@@ -247,6 +260,8 @@ def test_regressors_and_predictions_are_eq_3_written_out():
     prediction = model.predict(u, y)
     assert np.array_equal(prediction[:3], y[:3])
     assert prediction[3:] == pytest.approx(phi @ np.r_[PLANT_A, PLANT_B])
+    counts = np.round(10 * y).astype(int)  # integer outputs (ADC counts): the predictions stay real numbers
+    assert model.predict(u, counts)[3:] == pytest.approx(regressors(u, counts, ORDER)[0] @ np.r_[PLANT_A, PLANT_B])
     simulated = model.simulate(u, 2.0)
     by_hand = np.zeros(20)
     for t in range(20):
@@ -350,6 +365,7 @@ def test_whiteness_and_uncorrelation_on_residuals_with_known_answers():
     assert whiteness(eps, 1) == pytest.approx(abs(lag1)) and whiteness(eps, 2) == pytest.approx(abs(lag1))
     assert whiteness(eps + 7.0, 2) == pytest.approx(whiteness(eps, 2))  # about the mean
     assert whiteness(np.array([1.0, 0.0, 0.0, -1.0, 0.0]), 3) == pytest.approx(0.5)  # lag 3 only
+    assert whiteness(np.array([1.0, 0.0, 0.0, -1.0, 0.0]), 2) == pytest.approx(0.0)
     assert whiteness(np.full(5, 3.0), 2) == 0.0
     yhat = np.array([0.0, 1.0, 0.0, -1.0, 0.0])
     scale = np.sqrt(np.mean(yhat ** 2) * np.mean(eps ** 2))
@@ -357,6 +373,8 @@ def test_whiteness_and_uncorrelation_on_residuals_with_known_answers():
     assert uncorrelation(eps, yhat, 1) == pytest.approx(expected[0])
     assert uncorrelation(eps, yhat, 2) == pytest.approx(max(expected))
     assert uncorrelation(eps, np.zeros(5), 2) == 0.0 and uncorrelation(np.zeros(5), yhat, 2) == 0.0
+    same = np.array([1.0, -1.0, 1.0, 1.0, -1.0, -1.0])  # correlated at lag 0 only, which the test leaves out
+    assert uncorrelation(same, same, 1) == pytest.approx(abs(np.dot(same[1:], same[:-1]) / 6) / 1.0)
 
 
 def test_zero_crossings_count_sign_changes_about_the_mean_ignoring_zeros():
@@ -389,8 +407,11 @@ def test_validate_picks_the_method_s_test_and_its_residuals():
     assert other.test == "uncorrelation" and other.ncc == pytest.approx(uncorrelation(y[3:] - predictions,
                                                                                      predictions, 3))
     assert other.variance == pytest.approx(np.var(y[3:] - predictions)) and other.samples == 497
-    unstable = validate(ArxModel(np.array([-2.5, 1.0]), PLANT_B, d=1), u * 1e300, y, "IVAM")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the overflow of an unstable model's simulation stays inside
+        unstable = validate(ArxModel(np.array([-2.5, 1.0]), PLANT_B, d=1), u * 1e300, y, "IVAM")
     assert (unstable.ncc, unstable.zc, unstable.variance, unstable.samples) == (np.inf, np.inf, np.inf, 497)
+    assert unstable.test == "uncorrelation" and validate(model, u, y).test == "whiteness"  # RLS by default
     assert not unstable.passed and unstable.bound == pytest.approx(2.17 / np.sqrt(497))
 
 
