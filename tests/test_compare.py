@@ -271,3 +271,13 @@ def test_read_result_of_a_folder_says_why(tmp_path):
     with pytest.raises(CosimError) as error:
         read_result(tmp_path)
     assert str(error.value) == f"cannot read {tmp_path}: Is a directory"
+
+
+def test_text_is_held_from_a_s_last_sample_at_or_before_each_reference_time():
+    t_a = 1000.0 + np.arange(5) * 0.1  # float noise: t_a[3] is not 1000.3 to the last bit
+    reference_times = [t_a[0], t_a[1] + 0.05, np.nextafter(t_a[3], 0.0), t_a[4]]  # one a hair before t_a[3]
+    ours = frame(t_a, s=["a", "b", "c", "d", "e"])
+    held = compare_frames(ours, frame(reference_times, s=["a", "b", "d", "e"])).signals[0]
+    assert held.exact and held.max_error == 0.0
+    late = compare_frames(ours, frame(reference_times, s=["a", "c", "d", "e"])).signals[0]
+    assert (late.max_error, late.time_of_max) == (1.0, reference_times[1])
