@@ -6,9 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.control.adaptation import GAMMAS, Adaptation, OutputRange, adaptive_space, lagged_integrator
+from cosim.control.adaptation import GAMMAS, Adaptation, OutputRange, adaptive_space, closed_loop, lagged_integrator
+from cosim.control.fuzzy import FuzzyDesign
+from cosim.control.motor_driver import beyond_dead_zone
 from cosim.control.performance import Performance, Requirement, performance_of, responses
 from cosim.control.plant_arx import plant_arx
+from cosim.control.rest_hold import RestHold
 
 ADAPTATION = Adaptation()  # the default requirement: rise 3 s, settling 5 s, overshoot 1 %, error 2 counts; target 90 %
 
@@ -129,3 +132,100 @@ def test_requirement_checks():
     assert requirement.shortfall(slow) == pytest.approx(1.0)
     with pytest.raises(ValueError):
         Requirement(rise_time=0.0)
+
+
+def test_the_adaptive_space_formula_on_every_whole_gamma_and_beyond_the_range():
+    for gamma in range(0, 101):
+        assert adaptive_space(gamma) == round(100 - 0.99 * gamma)
+    assert adaptive_space(50.5) == 50 and isinstance(adaptive_space(50.5), int)
+    assert adaptive_space(101.0) == 1 and adaptive_space(-1.0) == 100  # clipped to 1 .. 100
+
+
+def test_the_output_range_moves_linearly_with_gamma():
+    output_range = OutputRange(y1=90.0, y2=170.0, y1_max=30.0, y2_max=250.0)
+    y1, y2 = output_range.at(np.array([0.0, 37.0, 100.0]))
+    assert y1 == pytest.approx([90.0, 90.0 - 0.37 * 60.0, 30.0]) and y2 == pytest.approx([170.0, 170.0 + 0.37 * 80.0, 250.0])
+
+
+@pytest.mark.parametrize("values, valid", [
+    ({"y1_max": 1.0}, True), ({"y1_max": 0.999}, False), ({"y1_max": 84.0}, True), ({"y1_max": 84.001}, False),
+    ({"y1": 99.999}, True), ({"y1": 100.0}, False), ({"y2": 155.001}, True), ({"y2": 155.0}, False),
+    ({"y2_max": 188.0}, True), ({"y2_max": 187.999}, False), ({"y2_max": 254.0}, True), ({"y2_max": 254.001}, False),
+])
+def test_every_bound_of_the_output_range(values, valid):
+    if valid:
+        OutputRange(**values)
+    else:
+        with pytest.raises(ValueError, match=r"^the maximum response must lie beyond the nominal range: "
+                                             r"1 <= y1_max <= y1 and y2 <= y2_max <= 254$"):
+            OutputRange(**values)
+
+
+@pytest.mark.parametrize("margin, valid", [(1.0, True), (1e-9, True), (0.0, False), (1.0001, False)])
+def test_the_margin_at_its_boundaries(margin, valid):
+    if valid:
+        assert Adaptation(margin=margin).margin == margin
+    else:
+        with pytest.raises(ValueError, match=rf"^the adaptation's margin must lie in \(0, 1\], not {margin}$"):
+            Adaptation(margin=margin)
+
+
+def test_the_target_scales_every_limit():
+    adaptation = Adaptation(requirement=Requirement(2.0, 4.0, 6.0, 8.0), margin=0.5)
+    assert adaptation.target == Requirement(1.0, 2.0, 3.0, 4.0)
+
+
+def test_the_lagged_integrator_is_the_zero_order_hold_of_its_transfer_function():
+    """gain / (s (lag s + 1)) with a zero-order hold, worked out by hand: with p = exp(-dt / lag),
+    H(z) = gain ((dt - lag (1 - p)) z + lag (1 - p) - p dt) / ((z - 1) (z - p))."""
+    gain, lag, dt = 0.8, 0.17, 0.005
+    p = np.exp(-dt / lag)
+    model = lagged_integrator(gain, lag, dt)
+    assert model.a == pytest.approx([-(1 + p), p], rel=1e-9)
+    assert model.b == pytest.approx([gain * (dt - lag * (1 - p)), gain * (lag * (1 - p) - p * dt)], rel=1e-6)
+    assert model.d == 0 and model.dt == dt
+
+
+def reference_loop(model, table, step, horizon, design=FuzzyDesign()):
+    """One closed-loop step response written sample by sample: the ADC rounds, the table gives the code, the
+    rest hold may hold it, the DAC rounds, the model takes the code beyond the dead zone."""
+    low, high = design.dead_zone
+    na, nb, d = len(model.a), len(model.b), model.d
+    hold, ys, us = RestHold(), [], []
+    for t in range(int(round(horizon / model.dt))):
+        y = sum(model.b[k] * us[t - 1 - d - k] for k in range(nb) if t - 1 - d - k >= 0) \
+            - sum(model.a[k] * ys[t - 1 - k] for k in range(na) if t - 1 - k >= 0)
+        ys.append(y)
+        error = int(min(max(round(y - step), -255), 255))
+        code = table[error + 255]
+        held = hold(error, int(low <= code <= high))
+        us.append(beyond_dead_zone(float(round(code)), design.dead_zone) * (1 - held))
+    return np.array(ys)
+
+
+def test_the_batched_closed_loop_is_the_loop_sample_by_sample():
+    """Rows of three gammas and the four steps on a degraded plant, over the whole horizon: the batch's
+    early stop (once every row rests and the model moves less than 1e-6 counts a sample) repeats the last
+    sample where the loop still computes a drift of a few 1e-6 counts."""
+    model = plant_arx(Bl=0.8)
+    rows = [0, 10, 20]  # gamma 0, 50, 100
+    tables = np.array([ADAPTATION.tables[g] for g in rows for _ in ADAPTATION.steps])
+    steps = np.array([s for _ in rows for s in ADAPTATION.steps])
+    batch = closed_loop(model, tables, steps, 4.0)
+    assert batch.shape == (len(tables), 800)
+    for row, table, step in zip(batch, tables, steps):
+        assert row == pytest.approx(reference_loop(model, table, step, 4.0), abs=1e-4)
+
+
+def test_the_chosen_gamma_is_the_least_of_least_shortfall():
+    model = plant_arx(Bl=0.9)
+    predictions = ADAPTATION.predict(model)
+    assert len(predictions) == 4 and all(len(per_step) == len(GAMMAS) for per_step in predictions)
+    time = np.arange(int(round(ADAPTATION.horizon / model.dt))) * model.dt
+    expected = performance_of(time, reference_loop(model, ADAPTATION.tables[10], -100.0, ADAPTATION.horizon),
+                              -100.0)
+    assert predictions[1][10].as_dict() == pytest.approx(expected.as_dict(), abs=1e-6)  # the early stop's drift
+    costs = [sum(ADAPTATION.target.shortfall(predictions[s][g]) for s in range(4)) for g in range(len(GAMMAS))]
+    least = min(costs)
+    gamma, chosen = ADAPTATION.choose(model)
+    assert gamma == GAMMAS[costs.index(least)] and chosen == [predictions[s][costs.index(least)] for s in range(4)]

@@ -112,3 +112,72 @@ def test_the_rest_hold_steps_a_batch_as_one_controller_each():
     batch, singles = RestHold(size=4), [RestHold() for _ in range(4)]
     for e, s in zip(errors, stops):
         assert list(batch(e, s)) == [single(int(x), int(y)) for single, x, y in zip(singles, e, s)]
+
+
+@pytest.mark.parametrize("y1, y2", [(1.0, 254.0), (99.0, 156.0), (84.0, 188.0)])
+def test_agrees_with_scikit_fuzzy_at_the_edges_of_the_zones_and_of_the_range(y1, y2):
+    """Chosen errors (the precise zone's ends and middles, the Z set's half points, the ADC's ends) for the
+    widest, the narrowest and the nominal output range; y1 = 1 and y2 = 254 make the fast sets spikes."""
+    errors = np.array([-255, -40, -26, -13, -5, -1, 0, 0.5, 1, 2, 6.5, 13, 20, 255])
+    ours = infer(errors, output_sets(np.full(len(errors), y1), np.full(len(errors), y2), DESIGN), DESIGN)
+    assert np.allclose(ours, [reference_code(e, y1, y2) for e in errors], atol=1e-9)
+
+
+def test_memberships_against_scikit_fuzzys_bells():
+    errors = np.array([-300.0, -26.0, -19.5, -13.0, -1.0, 0.0, 0.5, 6.5, 13.0, 40.0])
+    centres = [-26 - 255, -26, 0, 13, 13 + 255]
+    widths = [255, 13, 1, 6.5, 255]
+    slopes = [60, 2, 2, 2, 60]
+    expected = np.stack([fuzz.gbellmf(errors, a, b, c) for c, a, b in zip(centres, widths, slopes)], axis=1)
+    assert np.allclose(input_memberships(errors, DESIGN), expected, rtol=1e-12, atol=0)
+
+
+def test_the_fast_sets_are_spikes_at_the_ends_of_the_range():
+    """With y1 = 1 (y2 = 254) the ramp of "clockwise fast" has no width: 1 at code 1 (254) and 0 elsewhere."""
+    sets = output_sets(1.0, 254.0, DESIGN)[0]
+    assert np.array_equal(sets[4], (CODES == 1).astype(float))
+    assert np.array_equal(sets[0], (CODES == 254).astype(float))
+    assert np.array_equal(sets[2], ((CODES >= 100) & (CODES <= 155)).astype(float))
+
+
+def test_the_code_table_has_a_row_per_controller_and_a_column_per_error():
+    table = code_table(np.array([84.0, 60.0, 51.0]), np.array([188.0, 230.0, 254.0]), DESIGN)
+    assert table.shape == (3, 511)
+    assert table[0, 255] == STOP and table[0, 0] == pytest.approx(254.0) and table[0, 510] == pytest.approx(1.0)
+
+
+def test_errors_beyond_the_table_are_inferred():
+    flc = FuzzyController(*NOMINAL)
+    for error in (-256.0, 256.0, -255.0, 255.0, 254.5, -0.5):
+        assert flc(error) == float(infer(np.array([error]), flc.sets, DESIGN)[0])
+    assert flc(-256.0) == pytest.approx(254.0) and flc(256.0) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("y1, y2, valid", [
+    (1.0, 188.0, True), (0.999, 188.0, False), (99.999, 188.0, True), (100.0, 188.0, False),
+    (84.0, 155.0, False), (84.0, 155.001, True), (84.0, 254.0, True), (84.0, 254.001, False),
+])
+def test_the_output_range_at_its_boundaries(y1, y2, valid):
+    if valid:
+        FuzzyController(y1, y2)
+    else:
+        with pytest.raises(ValueError, match=r"^the output range needs 1 <= y1 < 100 and 155 < y2 <= 254$"):
+            FuzzyController(y1, y2)
+
+
+@pytest.mark.parametrize("changes", [{"x1": 0.0}, {"x2": 0.0}, {"zero_width": 0.0}, {"slope": 0.0},
+                                     {"large_slope": 0.0}, {"far": 0.0}])
+def test_every_design_parameter_at_its_boundary(changes):
+    with pytest.raises(ValueError, match=r"^the design needs x1 < 0 < x2 and positive zero_width, slope, "
+                                         r"large_slope and far$"):
+        FuzzyDesign(**changes)
+    just_inside = {key: (-1e-9 if key == "x1" else 1e-9) for key in changes}
+    FuzzyDesign(**just_inside)
+
+
+def test_the_bells_are_the_designs_geometry():
+    design = FuzzyDesign(x1=-20.0, x2=10.0, zero_width=1.5, slope=3.0, large_slope=40.0, far=100.0)
+    centres, widths, slopes = design.bells()
+    assert centres.tolist() == [-120.0, -20.0, 0.0, 10.0, 110.0]
+    assert widths.tolist() == [100.0, 10.0, 1.5, 5.0, 100.0]
+    assert slopes.tolist() == [40.0, 3.0, 3.0, 3.0, 40.0]
