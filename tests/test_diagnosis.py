@@ -3,6 +3,7 @@ diagnosis slave, on synthetic features whose answer is known."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -121,3 +122,38 @@ def test_the_diagnosis_slave_classifies_from_its_feature_inputs(tmp_path):
     assert outputs[150][0] == 0  # before `after`, no diagnosis
     label, probability = outputs[-1]
     assert label == 41 and 0.5 < probability <= 1.0
+
+
+def test_feature_names_of_other_orders():
+    """na poles and nb - 1 zeros (B of nb coefficients has nb - 1 roots) as magnitude and angle, in order."""
+    assert FeatureDefinition(na=2, nb=3).names == ["pole1_abs", "pole1_arg", "pole2_abs", "pole2_arg",
+                                                   "zero1_abs", "zero1_arg", "zero2_abs", "zero2_arg", "gain"]
+    assert FeatureDefinition(na=1, nb=1, gain=False).names == ["pole1_abs", "pole1_arg"]
+    assert FeatureDefinition(na=2, nb=3, representation="polynomial", gain=False).names == ["a1", "a2", "b1", "b2",
+                                                                                              "b3"]
+
+
+def test_a_definition_is_saved_with_its_names_and_fingerprinted():
+    definition = FeatureDefinition(na=2, nb=1, representation="polynomial", gain=False)
+    data = definition.as_dict()
+    assert data == {"na": 2, "nb": 1, "representation": "polynomial", "gain": False, "names": ["a1", "a2", "b1"]}
+    assert definition.fingerprint == hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+    assert FeatureDefinition.from_dict({"na": "2", "nb": 1.0, "representation": "polynomial", "gain": 0}) == \
+        definition
+    assert len({FeatureDefinition(na=n).fingerprint for n in (3, 4)} | {FeatureDefinition(gain=False).fingerprint}) == 3
+
+
+def test_an_unknown_representation_is_named_with_the_known_ones():
+    with pytest.raises(ValueError, match=r"^a representation is one of polar, polynomial, not 'cartesian'$"):
+        FeatureDefinition(representation="cartesian")
+
+
+def test_the_feature_matrix_takes_the_named_columns_in_order():
+    definition = FeatureDefinition(na=1, nb=2, representation="polynomial")
+    table = pd.DataFrame({"identification.gain": [3.0, 30.0], "identification.b2": [2.0, 20.0],
+                          "identification.a1": [0.5, 5.0], "identification.b1": [1.0, 10.0], "other": [9, 9]})
+    assert definition.matrix(table).tolist() == [[0.5, 1.0, 2.0, 3.0], [5.0, 10.0, 20.0, 30.0]]
+    renamed = table.rename(columns=lambda c: c.replace("identification.", "id/"))
+    assert definition.matrix(renamed, prefix="id/").tolist() == [[0.5, 1.0, 2.0, 3.0], [5.0, 10.0, 20.0, 30.0]]
+    with pytest.raises(KeyError, match=r"^'the table has no column identification\.b1'$"):
+        definition.matrix(table.drop(columns=["identification.b1", "identification.b2"]))
