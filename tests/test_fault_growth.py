@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -160,3 +161,122 @@ def test_a_life_that_never_fails_is_stopped():
     growth = FaultGrowth.for_mode("bearing", creep=0.0, beta_true=50.0)
     with pytest.raises(ValueError, match="no failure within 100 cycles"):
         simulate_life(growth, NoisyAdaptiveSpace(), np.random.default_rng(0), 1.0, max_cycles=100)
+
+
+def phi(x: float) -> float:
+    """The standard normal distribution function, from the error function (not scipy's norm)."""
+    return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+
+
+def matrix_by_hand(growth: FaultGrowth, rho: list[float]) -> np.ndarray:
+    """Eq. 13-20 element by element: the walk moves (Eq. 14), the cycle's load v = rho omega (Eq. 13) with omega
+    the weighted mean of the new walk's level and a uniform level (Eq. 15), activated growth jumps 1 .. max_jump
+    states (Eq. 19), otherwise it creeps one state with probability C (Eq. 20); the fail state absorbs."""
+    stress, fail, walks = growth.stress, growth.states - 1, growth.walk_positions
+    levels = [(i + 1) / stress.levels for i in range(stress.levels)]
+    w = stress.bounded_weight
+    size = growth.states * walks
+    matrix = np.zeros((size, size))
+    for ds in range(growth.states):
+        for walk in range(walks):
+            for new_walk in range(walks):
+                if walks == 1:
+                    move = 1.0
+                else:
+                    up, down = min(walk + 1, walks - 1), max(walk - 1, 0)
+                    move = stress.walk_move * ((new_walk == up) + (new_walk == down)) + \
+                        (1 - 2 * stress.walk_move) * (new_walk == walk)
+                bounded = levels[new_walk] if walks > 1 else 0.0
+                omegas = [(1 - w) * level + w * bounded for level in levels]
+                active = sum(phi((rho[ds] * o - growth.beta_true) / growth.beta_spread) for o in omegas) / len(omegas)
+                to = {}
+                if ds == fail:
+                    to[fail] = 1.0
+                else:
+                    for jump in range(1, growth.max_jump + 1):
+                        to[min(ds + jump, fail)] = to.get(min(ds + jump, fail), 0.0) + active / growth.max_jump
+                    to[ds + 1] = to.get(ds + 1, 0.0) + (1 - active) * growth.creep
+                    to[ds] = to.get(ds, 0.0) + (1 - active) * (1 - growth.creep)
+                for new_ds, p in to.items():
+                    matrix[ds * walks + walk, new_ds * walks + new_walk] += move * p
+    return matrix
+
+
+@pytest.mark.parametrize("growth", [
+    FaultGrowth(EnvironmentalStress(levels=3, bounded_weight=0.4, walk_move=0.2), beta_true=0.9, beta_spread=0.2,
+                max_jump=3, creep=0.05, states=6),
+    FaultGrowth(EnvironmentalStress(levels=4), beta_true=1.2, beta_spread=0.3, max_jump=2, creep=0.1, states=5),
+], ids=["bounded", "unbounded"])
+def test_the_matrix_is_eq_13_to_20_computed_by_hand(growth):
+    rho = [1.0 + 0.15 * ds for ds in range(growth.states)]  # a rho per DS, as the adaptive ramp gives
+    assert growth.transition_matrix(rho) == pytest.approx(matrix_by_hand(growth, rho), abs=1e-12)
+    assert growth.transition_matrix(1.3) == pytest.approx(matrix_by_hand(growth, [1.3] * growth.states), abs=1e-12)
+
+
+def test_the_activation_probability_by_hand():
+    growth = FaultGrowth(EnvironmentalStress(levels=2, bounded_weight=0.5), beta_true=0.8, beta_spread=0.25)
+    # walk at level 2 (1.0): omegas 0.5 * 0.5 + 0.5 = 0.75 and 0.5 * 1 + 0.5 = 1.0
+    expected = (phi((1.2 * 0.75 - 0.8) / 0.25) + phi((1.2 * 1.0 - 0.8) / 0.25)) / 2
+    assert growth.activation_probability(1.2, walk=1) == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_joint_states_start_healthy_with_the_walk_stationary():
+    growth = FaultGrowth(EnvironmentalStress(levels=3, bounded_weight=0.2), states=4)
+    assert growth.start_distribution().tolist() == [1 / 3, 1 / 3, 1 / 3] + [0.0] * 9
+    assert growth.ds_of_state().tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3]
+    assert growth.failed().tolist() == [False] * 9 + [True] * 3
+    assert growth.fail_state == 3 and growth.severity(np.array([0, 1, 3])).tolist() == [0.0, 1 / 3, 1.0]
+
+
+def test_the_stress_levels_and_walk_by_hand():
+    stress = EnvironmentalStress(levels=3, bounded_weight=0.25, walk_move=0.5)
+    assert stress.values.tolist() == pytest.approx([1 / 3, 2 / 3, 1.0])
+    assert stress.walk_matrix().tolist() == [[0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]]
+    assert stress.omegas(0) == pytest.approx([0.75 / 3 + 0.25 / 3, 1.5 / 3 + 0.25 / 3, 0.75 + 0.25 / 3])
+    unbounded = EnvironmentalStress(levels=2)
+    assert unbounded.walk_positions == 1 and unbounded.walk_matrix().tolist() == [[1.0]]
+    assert unbounded.omegas(0).tolist() == [0.5, 1.0]
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"levels": 1}, "the stress needs at least 2 levels, not 1"),
+    ({"bounded_weight": -1e-9}, "bounded_weight must lie in [0, 1], not -1e-09"),
+    ({"bounded_weight": 1.0000001}, "bounded_weight must lie in [0, 1], not 1.0000001"),
+    ({"walk_move": 0.0}, "walk_move must lie in (0, 0.5], not 0.0"),
+    ({"walk_move": 0.5000001}, "walk_move must lie in (0, 0.5], not 0.5000001"),
+])
+def test_every_stress_parameter_at_its_boundary(values, message):
+    with pytest.raises(ValueError) as refused:
+        EnvironmentalStress(**values)
+    assert str(refused.value) == message
+    EnvironmentalStress(levels=2, bounded_weight=1.0, walk_move=0.5)
+    EnvironmentalStress(bounded_weight=0.0, walk_move=1e-9)
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"states": 1}, "a fault growth needs >= 2 states and max_jump >= 1, not 1, 2"),
+    ({"max_jump": 0}, "a fault growth needs >= 2 states and max_jump >= 1, not 100, 0"),
+    ({"creep": -1e-9}, "creep must lie in [0, 1) and beta_spread be > 0, not -1e-09, 0.15"),
+    ({"creep": 1.0}, "creep must lie in [0, 1) and beta_spread be > 0, not 1.0, 0.15"),
+    ({"beta_spread": 0.0}, "creep must lie in [0, 1) and beta_spread be > 0, not 0.005, 0.0"),
+])
+def test_every_growth_parameter_at_its_boundary(values, message):
+    with pytest.raises(ValueError) as refused:
+        FaultGrowth(**values)
+    assert str(refused.value) == message
+    FaultGrowth(states=2, max_jump=1, creep=0.0, beta_spread=1e-9)
+    FaultGrowth(creep=0.999)
+
+
+def test_rho_at_one_is_accepted_and_the_message_names_it():
+    growth = FaultGrowth.for_mode("bearing")
+    growth.step(GrowthState(0, 0), 1.0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"^the control factor rho must be >= 1, not 0.999$"):
+        growth.transition_matrix(0.999)
+
+
+def test_the_defaults_per_exposure():
+    bounded, unbounded = FaultGrowth.for_mode("shaft-crack"), FaultGrowth.for_mode("armature-wear")
+    assert bounded.stress.bounded_weight == 0.3 and bounded.beta_true == 1.035
+    assert unbounded.stress.bounded_weight == 0.0 and unbounded.beta_true == 1.13
+    assert (bounded.beta_spread, bounded.max_jump, bounded.creep, bounded.states) == (0.15, 2, 0.005, 100)

@@ -149,13 +149,13 @@ def test_the_classes_of_a_severity_at_the_ends_of_the_bands():
 @pytest.mark.parametrize("name, parameter", [("armature-wear", "Ra"), ("armature-short", "Ra"), ("bearing", "Bm"),
                                              ("load-friction", "Bl")])
 def test_the_fail_limit_is_met_within_a_relative_1e_12(name, parameter):
-    """Table 5's fail band starts at the limit; a value 1e-13 short of it (rounding) is failed, 1e-10 short is
-    not, on either side of the healthy value."""
+    """Table 5's fail band starts at the limit; a value 0.5e-12 short of it (relative: rounding) is failed,
+    2e-12 short is not, on either side of the healthy value."""
     mode = mode_named(name)
     limit, healthy = mode.fail_limits[parameter], HEALTHY[parameter]
     towards_healthy = np.sign(healthy - limit)
-    assert classify({parameter: limit * (1 + towards_healthy * 1e-13)}) == mode.fail_class
-    assert classify({parameter: limit * (1 + towards_healthy * 1e-10)}) == mode.fault_class
+    assert classify({parameter: limit * (1 + towards_healthy * 0.5e-12)}) == mode.fail_class
+    assert classify({parameter: limit * (1 + towards_healthy * 2e-12)}) == mode.fault_class
     assert classify({parameter: healthy * (1 - towards_healthy * 1e-9)}) == mode.fault_class
 
 
