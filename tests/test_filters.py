@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,65 @@ def test_the_true_chain_gives_calibrated_intervals(oracle, lives):
     coverage = np.average([s.coverage for s in scores], weights=[s.predictions for s in scores])
     assert 0.95 <= coverage <= 0.99, coverage
     assert np.mean([s.alpha_lambda for s in scores]) > 0.5
+
+
+#: three states (two healthy, one failed) over three AS values: small enough to enumerate every path
+TINY = DegradationHmm(startprob=[0.7, 0.3, 0.0], transmat=[[0.8, 0.15, 0.05], [0.0, 0.7, 0.3], [0.0, 0.0, 1.0]],
+                      emission=[[0.0, 0.2, 0.8], [0.0, 0.7, 0.3], [1.0, 0.0, 0.0]], failed=[False, False, True],
+                      alphabet=[1, 50, 100])
+
+
+def path_sums(hmm: DegradationHmm, observed: list[int]) -> np.ndarray:
+    """Pr(state at the last cycle = k, the observed symbols), summed over every path of hidden states."""
+    total = np.zeros(hmm.states)
+    for path in itertools.product(range(hmm.states), repeat=len(observed)):
+        p = hmm.startprob[path[0]] * hmm.emission[path[0], observed[0]]
+        for before, after, symbol in zip(path, path[1:], observed[1:]):
+            p *= hmm.transmat[before, after] * hmm.emission[after, symbol]
+        total[path[-1]] += p
+    return total
+
+
+def test_the_exact_filter_is_the_sum_over_every_path_of_a_tiny_hmm():
+    sequence = [100, 100, 50, 100, 50, 50, 1]
+    flt = ExactFilter(TINY)
+    for cycle in range(len(sequence)):
+        prognosis = flt.update(sequence[cycle])
+        joint = path_sums(TINY, list(TINY.symbols(np.array(sequence[:cycle + 1]))))
+        assert prognosis.cycle == cycle and prognosis.state_posterior == pytest.approx(joint / joint.sum(), abs=1e-12)
+        assert TINY.log_likelihood(np.array(sequence[:cycle + 1])) == pytest.approx(np.log(joint.sum()), rel=1e-12)
+    assert TINY.log_likelihood(np.array([100, 1, 100])) == -np.inf  # the failure absorbs: AS 100 after it is impossible
+
+
+def test_the_rul_of_a_tiny_hmm_from_matrix_powers():
+    """Pr(RUL <= k | state) is the mass P^k puts on the failed state; the mean, the median and the
+    equal-tailed interval follow from that cdf, computed here without the first-passage recursion."""
+    prognosis = ExactFilter(TINY, level=0.8).update(50)
+    powers = [np.linalg.matrix_power(TINY.transmat, k)[:, 2] for k in range(400)]
+    cdf = np.array([prognosis.state_posterior @ p for p in powers])
+    pmf = np.diff(cdf, prepend=0.0)
+    computed = prognosis.rul_pmf  # up to the cycle where every state has failed but for 1e-9
+    worst = [p.min() for p in powers]
+    assert worst[len(computed) - 1] >= 1 - 1e-9 > worst[len(computed) - 2] and computed == pytest.approx(
+        pmf[:len(computed)], abs=1e-12)
+    assert prognosis.rul_mean == pytest.approx((np.arange(400) * pmf).sum(), rel=1e-9)
+    first = lambda q: int(np.argmax(cdf >= q))  # the first cycle at which the cdf reaches q
+    assert (prognosis.rul_lower, prognosis.rul_median, prognosis.rul_upper) == (first(0.1), first(0.5), first(0.9))
+    assert prognosis.p_fail_within(3) == pytest.approx(cdf[3], abs=1e-9)
+    assert prognosis.ds_posterior == pytest.approx(prognosis.state_posterior)
+    two_cycles = np.linalg.matrix_power(TINY.transmat, 2)
+    assert prognosis.state_forecast(2) == pytest.approx(prognosis.state_posterior @ two_cycles)
+    assert prognosis.observation_forecast(1) == pytest.approx(prognosis.state_posterior @ TINY.transmat @ TINY.emission)
+
+
+def test_an_as_counts_as_the_nearest_alphabet_value_ties_upwards():
+    assert TINY.symbols(np.array([1, 25, 25.5, 50, 74.9, 75, 100])).tolist() == [0, 0, 1, 1, 1, 2, 2]
+    assert TINY.symbol(25.5) == 1 and isinstance(TINY.symbol(25.5), int)
+
+
+@pytest.mark.parametrize("level", [0.0, 1.0])
+def test_an_interval_level_at_its_boundary_is_refused(level):
+    for make in (ExactFilter, ParticleFilter):
+        with pytest.raises(ValueError, match=rf"^an interval's level must lie in \(0, 1\), not {level}$"):
+            make(TINY, level=level)
+    ExactFilter(TINY, level=1e-9), ExactFilter(TINY, level=1 - 1e-9)
