@@ -161,3 +161,67 @@ def test_an_interval_level_at_its_boundary_is_refused(level):
         with pytest.raises(ValueError, match=rf"^an interval's level must lie in \(0, 1\), not {level}$"):
             make(TINY, level=level)
     ExactFilter(TINY, level=1e-9), ExactFilter(TINY, level=1 - 1e-9)
+
+
+def tiny(**changes) -> DegradationHmm:
+    arrays = {"startprob": TINY.startprob, "transmat": TINY.transmat, "emission": TINY.emission,
+              "failed": TINY.failed, "alphabet": TINY.alphabet}
+    return DegradationHmm(**{**arrays, **changes})
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"transmat": np.eye(2)}, "the HMM's transmat has shape (2, 2), not (3, 3)"),
+    ({"emission": np.ones((3, 2)) / 2}, "the HMM's emission has shape (3, 2), not (3, 3)"),
+    ({"failed": [False, True]}, "the HMM's failed has shape (2,), not (3,)"),
+    ({"ds_of_state": [0, 1]}, "the HMM's ds_of_state has shape (2,), not (3,)"),
+    ({"startprob": [0.7, 0.3 + 2e-5, 0.0]}, "the HMM's startprob is not a probability (rows must be >= 0 and sum to 1)"),
+    ({"startprob": [1.1, -0.1, 0.0]}, "the HMM's startprob is not a probability (rows must be >= 0 and sum to 1)"),
+    ({"transmat": [[0.8, 0.2, 0.0], [0.0, 0.7, 0.31], [0.0, 0.0, 1.0]]},
+     "the HMM's transmat is not a probability (rows must be >= 0 and sum to 1)"),
+    ({"emission": [[0.0, 0.2, 0.8], [0.0, 0.7, 0.3], [1.0, 0.0, 0.1]]},
+     "the HMM's emission is not a probability (rows must be >= 0 and sum to 1)"),
+    ({"alphabet": [1, 50, 50]}, "the HMM's alphabet must be increasing"),
+    ({"failed": [False, False, False]}, "the HMM has no failed state"),
+    ({"transmat": [[0.8, 0.15, 0.05], [0.0, 0.7, 0.3], [0.0, 0.5, 0.5]]}, "the HMM's failed states must absorb"),
+])
+def test_an_hmm_that_is_not_one_is_refused_with_its_reason(changes, message):
+    with pytest.raises(ValueError) as refused:
+        tiny(**changes)
+    assert str(refused.value) == message
+
+
+def test_an_hmm_within_the_rounding_of_a_probability_is_accepted():
+    hmm = tiny(startprob=[0.7, 0.3 + 5e-6, 0.0], ds_of_state=[0, 0, 1])  # np.allclose: 1e-5 relative
+    assert hmm.states == 3 and hmm.ds_of_state.tolist() == [0, 0, 1]
+    assert ExactFilter(hmm).update(50).ds_posterior.tolist() == pytest.approx([1.0, 0.0])
+
+
+def test_the_expected_life_of_a_tiny_hmm_by_hand():
+    """From state 1: t1 = 1 + 0.7 t1, so t1 = 1 / 0.3; from state 0: t0 = 1 + 0.8 t0 + 0.15 t1."""
+    t1 = 1 / 0.3
+    t0 = (1 + 0.15 * t1) / 0.2
+    assert TINY.cycles_to_failure == pytest.approx([t0, t1, 0.0], rel=1e-12)
+    assert TINY.expected_cycles_to_failure() == pytest.approx(0.7 * t0 + 0.3 * t1, rel=1e-12)
+
+
+def test_a_chain_that_never_fails_is_refused():
+    from cosim.prognostics.first_passage import expected_cycles_to_failure, first_passage_pmf
+
+    stuck = np.array([[1.0, 0.0], [0.0, 1.0]])
+    with pytest.raises(ValueError, match="^some state never reaches failure: the expected life is infinite$"):
+        expected_cycles_to_failure(stuck, np.array([False, True]))
+    with pytest.raises(ValueError, match="^the chain has not failed from every state within 50 cycles$"):
+        first_passage_pmf(stuck, np.array([False, True]), max_cycles=50)
+    slow = np.array([[0.99, 0.01], [0.0, 1.0]])
+    assert first_passage_pmf(slow, np.array([False, True]), tol=1e-3).shape == (2, 689)  # 0.99^688 < 1e-3
+
+
+@pytest.mark.parametrize("particles, below, valid", [(1, 0.0, True), (0, 0.5, False), (10, 1.0, True),
+                                                     (10, -1e-9, False), (10, 1.0000001, False)])
+def test_the_particle_filter_settings_at_their_boundaries(particles, below, valid):
+    if valid:
+        assert ParticleFilter(TINY, n_particles=particles, resample_below=below).update(100).cycle == 0
+    else:
+        with pytest.raises(ValueError, match=rf"^a particle filter needs >= 1 particle and resample_below in "
+                                             rf"\[0, 1\], not {particles}, {below}$"):
+            ParticleFilter(TINY, n_particles=particles, resample_below=below)
