@@ -181,3 +181,21 @@ def test_the_bells_are_the_designs_geometry():
     assert centres.tolist() == [-120.0, -20.0, 0.0, 10.0, 110.0]
     assert widths.tolist() == [100.0, 10.0, 1.5, 5.0, 100.0]
     assert slopes.tolist() == [40.0, 3.0, 3.0, 3.0, 40.0]
+
+
+@pytest.mark.parametrize("threshold, samples, valid", [(1e-9, 1, True), (0.0, 10, False), (3.0, 0, False),
+                                                       (3.0, 0.9, False)])
+def test_the_rest_hold_settings_at_their_boundaries(threshold, samples, valid):
+    if valid:
+        hold = RestHold(threshold=threshold, samples=samples)
+        assert hold(1e-9, False) == 0  # a single sample at the threshold wakes a hold of one sample
+    else:
+        with pytest.raises(ValueError, match="^the rest hold needs a positive threshold and at least one sample$"):
+            RestHold(threshold=threshold, samples=samples)
+
+
+def test_the_rest_hold_counts_the_threshold_itself_as_large():
+    hold = RestHold(threshold=3, samples=2)
+    assert [hold(e, False) for e in (3, -3, 0)] == [1, 0, 0]  # two samples of |e| = 3 wake it; then it moves
+    assert [hold(0, True) for _ in range(3)] == [0, 0, 1]  # two stops in a row: at rest from the third sample
+    assert [hold(e, False) for e in (2.999, 2.999, 2.999)] == [1, 1, 1]

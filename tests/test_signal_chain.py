@@ -24,6 +24,19 @@ def test_motor_driver_has_the_dead_zone_and_full_scale_of_the_paper():
     assert beyond_dead_zone([60, 100, 127, 155, 195], (100, 155)).tolist() == [-40, 0, 0, 0, 40]
 
 
+def test_motor_driver_at_the_edges_of_its_dead_zone_and_range():
+    """One code and an array alike: -1 just below the dead zone, +1 just above; the voltage is v_max over the
+    99 codes of either side (1 .. 99 and 156 .. 254), rounded to a whole code first, clipped beyond."""
+    codes = [0, 1, 99, 99.5, 100, 155, 155.5, 156, 254, 255]
+    assert [beyond_dead_zone(float(c), (100, 155)) for c in codes] == [-100, -99, -1, -0.5, 0, 0, 0.5, 1, 99, 100]
+    assert beyond_dead_zone(np.array(codes), (100, 155)).tolist() == [-100, -99, -1, -0.5, 0, 0, 0.5, 1, 99, 100]
+    assert beyond_dead_zone(99, (100, 155)) == -1 and beyond_dead_zone(156, (100, 155)) == 1
+    volts = [driver_voltage(c, 9.9, (100, 155)) for c in (-3, 0, 1, 98.6, 99.4, 155.5, 156, 253.5, 254, 300)]
+    assert volts == pytest.approx([-9.9, -9.9, -9.9, -0.1, -0.1, 0.1, 0.1, 9.9, 9.9, 9.9], rel=1e-12)
+    assert driver_voltage(1022, 10.0, (400, 600), bits=10) == pytest.approx(10.0) and \
+        driver_voltage(601, 10.0, (400, 600), bits=10) == pytest.approx(10.0 / 422)  # 601 .. 1022
+
+
 def test_adc_quantizes_and_clips_with_reproducible_noise():
     def sample(voltage, **options):
         adc = Adc("adc", **options)
