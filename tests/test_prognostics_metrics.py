@@ -134,3 +134,43 @@ def test_where_the_definitions_differ_from_progpy():
     assert progpy_horizon(progpy_profile(times, samples), progpy_criterion(0.2, 0.5), {"EOL": EOL})["EOL"] == 100
     assert prognostic_horizon(times, ours, EOL, sustained=False) == 100
     assert prognostic_horizon(times, ours, EOL) == 60
+
+
+def test_convergence_of_a_step_by_hand():
+    """Rectangles 10 x 2 and 20 x 1 from t_P = 5: centroid x = (10 * 20 + 25 * 20) / 40 = 17.5, y = (1 * 20 +
+    0.5 * 20) / 40 = 0.75, so the distance is hypot(12.5, 0.75)."""
+    assert convergence(np.array([5.0, 15.0, 35.0]), np.array([2.0, 1.0, 7.0])) == pytest.approx(np.hypot(12.5, 0.75))
+
+
+def test_a_pmf_is_normalized_and_its_bounds_are_closed():
+    rul = RulDistribution.from_pmf(np.array([1.0, 1.0, 2.0]))
+    assert rul.values.tolist() == [0, 1, 2] and rul.probabilities.tolist() == [0.25, 0.25, 0.5]
+    assert rul.mass_within(1, 2) == 0.75 and rul.mass_within(0.5, 1.5) == 0.25 and rul.mass_within(3, 9) == 0.0
+
+
+def test_alpha_lambda_takes_lambda_and_names_t_lambda():
+    times = np.array([0.0, 20.0, 80.0])  # lambda 0.2: t_lambda = 20, the prediction at 20 (true RUL 80)
+    predictions = [point(0), point(80), point(0)]
+    assert alpha_lambda(times, predictions, EOL, lam=0.2) and not alpha_lambda(times, predictions, EOL, lam=0.21)
+    assert alpha_lambda(times, [point(0), point(64), point(0)], EOL, lam=0.2)  # 80 (1 - 0.2), included
+    assert not alpha_lambda(times, [point(0), point(63.9), point(0)], EOL, lam=0.2)
+    with pytest.raises(ValueError, match=r"^no prediction at or after t_lambda = 90.0$"):
+        alpha_lambda(times, predictions, EOL, lam=0.9)
+
+
+def test_the_horizon_when_every_prediction_meets_the_criterion():
+    times = np.array([10.0, 50.0])
+    assert prognostic_horizon(times, [point(90), point(50)], EOL) == 90.0
+    assert prognostic_horizon(times, [point(90), point(50)], EOL, sustained=False) == 90.0
+    assert prognostic_horizon(times, [point(90), point(100)], EOL) is None  # the last one fails
+
+
+def test_relative_accuracy_at_the_end_of_life_is_refused():
+    with pytest.raises(ValueError, match="^relative accuracy needs prediction times before the end of life$"):
+        relative_accuracy(np.array([10.0, 100.0]), [point(90), point(0)], EOL)
+    assert relative_accuracy(np.array([99.0]), [point(1)], EOL) == pytest.approx([1.0])
+
+
+def test_phm08_at_zero_and_coverage_on_its_bounds():
+    assert phm08_score([100, 100 - 13, 100 + 10], [100, 100, 100]) == pytest.approx(2 * np.expm1(1.0))
+    assert coverage([1, 1], [3, 3], [1, 3]) == 1.0 and coverage([1, 1], [3, 3], [0.999, 3.001]) == 0.0
