@@ -280,3 +280,38 @@ def test_the_defaults_per_exposure():
     assert bounded.stress.bounded_weight == 0.3 and bounded.beta_true == 1.035
     assert unbounded.stress.bounded_weight == 0.0 and unbounded.beta_true == 1.13
     assert (bounded.beta_spread, bounded.max_jump, bounded.creep, bounded.states) == (0.15, 2, 0.005, 100)
+
+
+def test_the_noisy_adaptive_space_table_by_hand():
+    """AS = clip(round(N(mean, sd)), 2, 100): the mass of N between a - 1/2 and a + 1/2, the tails onto 2 and
+    100, with mean = 100 - 98 s^exponent and sd = noise_healthy + (noise_failed - noise_healthy) s."""
+    observation, fail_state = NoisyAdaptiveSpace(exponent=2.0, noise_healthy=2.0, noise_failed=10.0), 4
+    table = observation.table(fail_state)
+    assert table.shape == (5, 100) and table[4].tolist() == [1.0] + [0.0] * 99
+    for ds in range(fail_state):
+        s = ds / fail_state
+        mean, sd = 100 - 98 * s ** 2, 2.0 + 8.0 * s
+        cdf = [phi((a + 0.5 - mean) / sd) for a in range(1, 101)]
+        expected = [0.0, cdf[1]] + [cdf[a - 1] - cdf[a - 2] for a in range(3, 100)] + [1 - cdf[98]]
+        assert table[ds] == pytest.approx(expected, abs=1e-12)
+    assert [float(v) for v in observation.mean_and_sd(2, fail_state)] == [100 - 98 * 0.25, 6.0]
+
+
+def test_the_noisy_adaptive_space_samples_one_only_at_failure():
+    observation, rng = NoisyAdaptiveSpace(noise_healthy=50.0, noise_failed=50.0), np.random.default_rng(5)
+    draws = [observation.sample(ds, 10, rng) for ds in range(10) for _ in range(50)]
+    assert min(draws) == 2 and max(draws) == 100  # clipped to 2 .. 100 below the fail state
+    assert observation.sample(10, 10, rng) == 1 and observation.sample(11, 10, rng) == 1
+
+
+@pytest.mark.parametrize("values", [{"exponent": 0.0}, {"noise_healthy": 0.0}, {"noise_failed": 0.0}])
+def test_the_noisy_adaptive_space_parameters_at_their_boundary(values):
+    with pytest.raises(ValueError, match="^exponent and both noise levels must be > 0$"):
+        NoisyAdaptiveSpace(**values)
+    NoisyAdaptiveSpace(**{key: 1e-9 for key in values})
+
+
+def test_the_rho_ramp_by_hand():
+    growth = FaultGrowth(states=5)
+    assert rho_ramp(growth).tolist() == pytest.approx([1.0, 1.1875, 1.375, 1.5625, 1.75])
+    assert rho_ramp(growth, rho_failed=3.0).tolist() == pytest.approx([1.0, 1.5, 2.0, 2.5, 3.0])
