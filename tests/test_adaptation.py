@@ -229,3 +229,54 @@ def test_the_chosen_gamma_is_the_least_of_least_shortfall():
     least = min(costs)
     gamma, chosen = ADAPTATION.choose(model)
     assert gamma == GAMMAS[costs.index(least)] and chosen == [predictions[s][costs.index(least)] for s in range(4)]
+
+
+@pytest.mark.parametrize("field", ["rise_time", "settling_time", "overshoot", "steady_state_error"])
+@pytest.mark.parametrize("value", [0.0, -1.0, np.inf, np.nan])
+def test_every_limit_of_the_requirement_must_be_a_positive_number(field, value):
+    with pytest.raises(ValueError, match="^every limit of the performance requirement must be a positive number$"):
+        Requirement(**{field: value})
+    Requirement(**{field: 1e-9})
+
+
+def test_the_shortfall_and_violations_by_hand():
+    requirement = Requirement()  # 3 s, 5 s, 1 %, 2 counts
+    at_the_limits = Performance(3.0, 5.0, 1.0, 2.0)
+    assert requirement.violations(at_the_limits) == {} and requirement.shortfall(at_the_limits) == 0.0
+    over = Performance(4.5, 7.5, 0.5, 1.0)
+    assert requirement.shortfall(over) == pytest.approx(0.5 + 0.5)
+    assert requirement.violations(over) == {"rise_time": (4.5, 3.0), "settling_time": (7.5, 5.0)}
+    never = Performance(np.inf, np.nan, 0.0, 3.0)
+    assert requirement.shortfall(never) == pytest.approx(2e3 + 0.5)  # unmeasurable figures count 1000 each
+    assert set(requirement.violations(never)) == {"rise_time", "settling_time", "steady_state_error"}
+
+
+def test_the_steady_state_error_is_the_mean_of_the_last_tenth_and_falling_steps_count():
+    time = np.arange(0, 10, 0.01)  # 1000 samples: the last 100 are the tail
+    response = np.where(time < 1, 100 * time, 100.0)
+    response[900:] = 97.0
+    response[899] = 0.0  # just before the tail: not counted
+    assert performance_of(time, response, 100.0).steady_state_error == pytest.approx(3.0)
+    assert performance_of(time, -response, -100.0).steady_state_error == pytest.approx(3.0)
+    assert performance_of(time, -response, -100.0).rise_time == pytest.approx(0.8, abs=0.011)
+
+
+def test_the_rise_ends_at_the_tolerance_for_small_steps():
+    """For a step of 10 counts with a tolerance of 2 the rise ends at 80 % (not 90 %), and a response that
+    never gets within 2 counts has not arrived; for 40 counts the usual 90 % applies."""
+    time = np.arange(0, 5, 0.001)
+    ramp = np.minimum(time / 2, 1.0)  # 0 .. 1 in 2 s
+    assert performance_of(time, 10 * ramp, 10.0).rise_time == pytest.approx(2 * (0.8 - 0.1), abs=0.002)
+    assert performance_of(time, 40 * ramp, 40.0).rise_time == pytest.approx(2 * (0.9 - 0.1), abs=0.002)
+    assert performance_of(time, 7.9 * ramp, 10.0).rise_time == np.inf
+    assert performance_of(time, 8.1 * ramp, 10.0).rise_time < np.inf
+
+
+def test_responses_ignore_small_changes_and_stop_at_the_window():
+    time = np.arange(0, 30, 0.01)
+    setpoint = np.select([time < 5, time < 15], [100.0, 104.9], 110.0)  # a 4.9 step (ignored), a 5.1 step
+    target = np.where(time < 15, 100.0, 110 - 10 * np.exp(-(time - 15) / 0.3))
+    found = responses(time, target, setpoint, Requirement(), 4.0)
+    assert [(r.start, r.size) for r in found] == [(pytest.approx(15.0), pytest.approx(10.0))]
+    assert found[0].performance.steady_state_error == pytest.approx(0.0, abs=1e-3)
+    assert responses(time, target, setpoint, Requirement(), 4.0, minimum_size=10.5) == []
