@@ -280,3 +280,28 @@ def test_responses_ignore_small_changes_and_stop_at_the_window():
     assert [(r.start, r.size) for r in found] == [(pytest.approx(15.0), pytest.approx(10.0))]
     assert found[0].performance.steady_state_error == pytest.approx(0.0, abs=1e-3)
     assert responses(time, target, setpoint, Requirement(), 4.0, minimum_size=10.5) == []
+
+
+def test_a_response_starts_from_the_sample_before_the_change_and_ends_before_the_window():
+    """The step at 15 s starts from y just before it (y two samples before differs); the window of 4 s ends
+    before the sample at 19 s, where y jumps by 20 counts (the last tenth's mean would move by 0.5)."""
+    time = np.round(np.arange(0, 30, 0.01), 2)
+    setpoint = np.where(time < 15, 100.0, 105.0)  # a step of exactly the minimum size
+    y = np.where(time < 15, 100.0, 105.0)
+    y[time == 14.98] = 99.0
+    y[time >= 19.0] = 125.0
+    (step,) = responses(time, y, setpoint, Requirement(), 4.0)
+    assert (step.start, step.size, step.kind) == (15.0, 5.0, "step")
+    assert step.performance.steady_state_error == 0.0 and step.violations == {}
+
+
+def test_a_recovery_starts_at_the_largest_deviation_within_a_second():
+    time = np.round(np.arange(0, 20, 0.01), 2)
+    grid = np.where(time < 10, 220.0, 198.0)
+    y = np.full(len(time), 100.0)
+    after = time >= 10.5
+    y[after] = 100 - 15 * np.exp(-(time[after] - 10.5) / 0.3)
+    y[time == 11.6] = 70.0  # a larger deviation, but more than a second after the change
+    (recovery,) = responses(time, y, np.full(len(time), 100.0), Requirement(), 5.0, [grid])
+    assert (recovery.start, recovery.size, recovery.kind) == (10.5, pytest.approx(15.0), "recovery")
+    assert responses(time, y, np.full(len(time), 100.0), Requirement(), 5.0, [grid], peak_within=2.0)[0].start == 11.6
