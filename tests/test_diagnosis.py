@@ -6,11 +6,13 @@ from __future__ import annotations
 import hashlib
 import json
 
+import joblib
 import numpy as np
 import pandas as pd
 import pytest
+from sklearn.linear_model import LogisticRegression
 
-from cosim.diagnosis.classifier import evaluate, forest, scan_trees
+from cosim.diagnosis.classifier import ROTATIONS, TREE_COUNTS, evaluate, forest, scan_trees
 from cosim.diagnosis.features import FeatureDefinition
 from cosim.diagnosis.model_file import load_model, save_model
 from cosim.errors import CosimError
@@ -157,3 +159,57 @@ def test_the_feature_matrix_takes_the_named_columns_in_order():
     assert definition.matrix(renamed, prefix="id/").tolist() == [[0.5, 1.0, 2.0, 3.0], [5.0, 10.0, 20.0, 30.0]]
     with pytest.raises(KeyError, match=r"^'the table has no column identification\.b1'$"):
         definition.matrix(table.drop(columns=["identification.b1", "identification.b2"]))
+
+
+def test_the_forest_pipelines_per_rotation():
+    assert [name for name, _ in forest(3, rotation="none").steps] == ["scale", "forest"]
+    assert [name for name, _ in forest(3).steps] == ["scale", "rotate", "forest"]
+    both = forest(7, seed=4, rotation="both")
+    assert [name for name, _ in both.named_steps["rotate"].transformer_list] == ["features", "directions"]
+    assert both[-1].n_estimators == 7 and both[-1].random_state == 4 and both[-1].n_jobs == 1
+    assert TREE_COUNTS == (1, 2, 5, 10, 20, 50, 100, 200) and ROTATIONS == ("none", "discriminant", "both")
+
+
+def test_the_scan_takes_the_fewest_trees_among_equal_accuracies():
+    y = np.repeat((1, 21, 61), 20)
+    x = (30.0 * np.searchsorted((1, 21, 61), y) + np.random.default_rng(5).standard_normal(len(y)))[:, None]
+    scan = scan_trees(x, y, np.arange(len(y)) % 20, counts=(5, 2, 20), folds=3)  # a row of each class a group
+    assert scan.table["accuracy"].tolist() == [1.0, 1.0, 1.0] and scan.table["spread"].tolist() == [0.0] * 3
+    assert scan.best == 5
+
+
+def test_the_confusion_matrix_by_hand():
+    class Fixed:
+        def predict(self, features):
+            return np.array([1, 1, 21, 21, 21, 1])
+
+    result = evaluate(Fixed(), np.zeros((6, 1)), np.array([1, 1, 1, 21, 21, 61]), (1, 21, 61))
+    assert result.accuracy == pytest.approx(4 / 6) and result.samples == 6
+    assert result.confusion.values.tolist() == [[2 / 3, 1 / 3, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+    assert result.confusion.index.name == "true" and result.confusion.columns.name == "predicted"
+
+
+def test_a_model_file_names_what_is_wrong_with_it(tmp_path):
+    x, y = diagonal_classes(10, 6)
+    model = forest(3).fit(np.column_stack([x, np.zeros((len(y), 4))]), y)
+    path, side = save_model(tmp_path / "sub" / "m.joblib", model, POLYNOMIAL, extra={"study": "unit"})
+    metadata = json.loads(side.read_text())
+    assert side == tmp_path / "sub" / "m.json" and metadata["classes"] == [1, 21, 61] and metadata["study"] == "unit"
+    assert set(metadata["packages"]) == {"cosim", "scikit-learn", "numpy", "scipy", "joblib"}
+    assert metadata["fingerprint"] == POLYNOMIAL.fingerprint and metadata["features"] == POLYNOMIAL.as_dict()
+    with pytest.raises(CosimError) as refused:
+        load_model(path, POLAR)
+    assert str(refused.value) == (f"diagnosis model {path} was trained on features {POLYNOMIAL.names}, not on "
+                                  f"{POLAR.names}; train it again for these features")
+    joblib.dump(LogisticRegression(), path)
+    with pytest.raises(CosimError, match=r"m\.joblib holds a LogisticRegression, not a diagnosis forest$"):
+        load_model(path)
+    path.write_bytes(b"")
+    with pytest.raises(CosimError, match=r"^cannot load the diagnosis model .*m\.joblib: "):
+        load_model(path)
+    side.write_text(json.dumps({**metadata, "fingerprint": "0" * 16}))
+    with pytest.raises(CosimError, match=r"m\.json: the feature definition does not match its fingerprint$"):
+        load_model(path)
+    side.write_text("{}")
+    with pytest.raises(CosimError, match=r"^cannot read the diagnosis model's side file .*m\.json: 'features'$"):
+        load_model(path)
