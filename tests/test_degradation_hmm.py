@@ -135,3 +135,57 @@ def test_fit_refuses_what_it_cannot_learn(lives):
         fit_hmm(sequences, states=1000)
     with pytest.raises(ValueError, match="must end at its failure, AS = 1"):
         fit_hmm([s[:-1] for s in sequences])
+
+
+def test_the_left_right_matrix_by_hand():
+    from cosim.prognostics.baum_welch import _left_right
+
+    matrix = _left_right(np.array([0.5, 0.3, 0.2]), 4)  # jumps past the end land on the failed state
+    assert matrix == pytest.approx(np.array([[0.5, 0.3, 0.2, 0.0], [0.0, 0.5, 0.3, 0.2], [0.0, 0.0, 0.5, 0.5],
+                                             [0.0, 0.0, 0.0, 1.0]]))
+
+
+def test_the_equal_time_segmentation_by_hand():
+    from cosim.prognostics.baum_welch import _segmentation
+
+    sequence = np.array([100, 90, 80, 70, 60, 50, 40, 30, 20, 10, 1])  # 10 cycles before the failure
+    segments = _segmentation(sequence, 4, 1, np.random.default_rng(0))
+    assert segments.tolist() == [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 3]
+    by_level = _segmentation(sequence, 4, 0, np.random.default_rng(0))  # bands 100 .. 67, .. 34, .. 1
+    assert by_level.tolist() == [0, 0, 0, 0, 1, 1, 1, 2, 2, 2, 3]
+
+
+def test_only_the_failed_state_shows_the_failure_value():
+    from cosim.prognostics.baum_welch import _failure_observed
+
+    table = _failure_observed(np.array([[1.0, 1.0, 2.0], [3.0, 1.0, 0.0], [5.0, 5.0, 5.0]]))
+    assert table == pytest.approx(np.array([[0.0, 1 / 3, 2 / 3], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]))
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"states": 1}, "an HMM needs >= 2 states, max_jump >= 1 and restarts >= 1"),
+    ({"max_jump": 0}, "an HMM needs >= 2 states, max_jump >= 1 and restarts >= 1"),
+    ({"restarts": 0}, "an HMM needs >= 2 states, max_jump >= 1 and restarts >= 1"),
+    ({"emission": "poisson"}, "no emission model 'poisson' (the models are gaussian, categorical)"),
+    ({"states": 12}, "every life must last at least 12 cycles to visit the 12 states"),
+])
+def test_fit_settings_at_their_boundaries(settings, message):
+    sequences = [np.array([100, 90, 80, 70, 60, 50, 40, 30, 20, 10, 1])] * 2
+    with pytest.raises(ValueError) as refused:
+        fit_hmm(sequences, **{"states": 3, **settings})
+    assert str(refused.value) == message
+    with pytest.raises(ValueError, match=r"^every life must end at its failure, AS = 1, and show it only there$"):
+        fit_hmm([np.array([100, 1, 50, 1])] * 2, states=2)
+
+
+def test_a_tiny_fit_is_left_right_and_says_how_it_was_learnt():
+    rng = np.random.default_rng(2)
+    sequences = [np.append(np.clip(np.round(np.linspace(100, 5, n) + rng.normal(0, 2, n)), 2, 100), 1)
+                 for n in (30, 40, 35)]
+    hmm = fit_hmm(sequences, states=4, restarts=1, n_iter=5, mode="bearing")
+    assert np.allclose(np.tril(hmm.transmat, -1), 0.0) and hmm.failed.tolist() == [False, False, False, True]
+    assert hmm.emission[:3, 0].tolist() == [0.0, 0.0, 0.0] and hmm.emission[3, 0] == 1.0
+    assert {k: hmm.metadata[k] for k in ("mode", "emission_model", "states", "max_jump", "lives", "observations",
+                                         "restarts", "best_restart", "seed")} == {
+        "mode": "bearing", "emission_model": "gaussian", "states": 4, "max_jump": 2, "lives": 3,
+        "observations": 108, "restarts": 1, "best_restart": 0, "seed": 0}
