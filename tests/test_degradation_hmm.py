@@ -13,6 +13,7 @@ from cosim.degradation.noisy_adaptive_space import NoisyAdaptiveSpace
 from cosim.degradation.synthetic_life import rho_ramp
 from cosim.errors import CosimError
 from cosim.prognostics.baum_welch import fit_hmm
+from cosim.prognostics.degradation_hmm import DegradationHmm
 from cosim.prognostics.exact_filter import ExactFilter
 from cosim.prognostics.hmm_file import load_hmm, save_hmm
 from cosim.prognostics.particle_filter import ParticleFilter
@@ -189,3 +190,31 @@ def test_a_tiny_fit_is_left_right_and_says_how_it_was_learnt():
                                          "restarts", "best_restart", "seed")} == {
         "mode": "bearing", "emission_model": "gaussian", "states": 4, "max_jump": 2, "lives": 3,
         "observations": 108, "restarts": 1, "best_restart": 0, "seed": 0}
+
+
+def test_a_tiny_hmm_file_round_trips_and_names_each_refusal(tmp_path):
+    tiny = DegradationHmm(startprob=[1.0, 0.0], transmat=[[0.9, 0.1], [0.0, 1.0]], emission=[[0.0, 1.0], [1.0, 0.0]],
+                          failed=[False, True], alphabet=[1, 100], metadata={"mode": "bearing", "lives": 3})
+    path = save_hmm(tmp_path / "deep" / "tiny.json", tiny)
+    content = json.loads(path.read_text())
+    assert (content["format"], content["version"], content["mode"], content["states"]) == \
+        ("cosim-degradation-hmm", 1, "bearing", 2)
+    loaded = load_hmm(path, mode="bearing")
+    assert loaded.transmat.tolist() == [[0.9, 0.1], [0.0, 1.0]] and loaded.metadata == {"mode": "bearing", "lives": 3}
+    for change, message in [
+        ({"format": "x"}, f"{path}: not a degradation HMM file (format 'cosim-degradation-hmm')"),
+        ({"version": 2}, f"{path}: degradation HMM file version 2, this cosim reads 1"),
+        ({"states": 3}, f"{path}: the file says 3 states, its arrays hold 2"),
+        ({"failed": [False, False]}, f"{path}: the HMM has no failed state"),
+        ({"mode": "shaft-crack"}, f"{path}: the HMM was learnt for failure mode 'shaft-crack', not 'bearing'"),
+    ]:
+        path.write_text(json.dumps({**content, **change}))
+        with pytest.raises(CosimError) as refused:
+            load_hmm(path, mode="bearing")
+        assert str(refused.value) == message
+    path.write_text(json.dumps({k: v for k, v in content.items() if k not in ("emission", "mode")}))
+    with pytest.raises(CosimError, match=r": the degradation HMM lacks emission, mode$"):
+        load_hmm(path)
+    path.write_text("[]")
+    with pytest.raises(CosimError, match="not a degradation HMM file"):
+        load_hmm(path)
