@@ -12,6 +12,7 @@ from cosim.control.motor_driver import beyond_dead_zone
 from cosim.control.performance import Performance, Requirement, performance_of, responses
 from cosim.control.plant_arx import plant_arx
 from cosim.control.rest_hold import RestHold
+from cosim.identification.arx import ArxModel
 
 ADAPTATION = Adaptation()  # the default requirement: rise 3 s, settling 5 s, overshoot 1 %, error 2 counts; target 90 %
 
@@ -305,3 +306,43 @@ def test_a_recovery_starts_at_the_largest_deviation_within_a_second():
     (recovery,) = responses(time, y, np.full(len(time), 100.0), Requirement(), 5.0, [grid])
     assert (recovery.start, recovery.size, recovery.kind) == (10.5, pytest.approx(15.0), "recovery")
     assert responses(time, y, np.full(len(time), 100.0), Requirement(), 5.0, [grid], peak_within=2.0)[0].start == 11.6
+
+
+def test_the_batched_closed_loop_with_any_table_a_dead_time_and_large_steps():
+    """Random code tables (codes exactly at the dead zone's edges among them) on a model with a dead time,
+    with steps beyond the ADC's range of errors (clipped to -255 .. 255): the batch is the loop."""
+    rng = np.random.default_rng(11)
+    tables = rng.uniform(1, 254, (3, 511))
+    tables[:, 250:261] = rng.choice([100.0, 155.0, 127.0, 90.0, 170.0], (3, 11))
+    model = lagged_integrator(0.8, 0.17, 0.005)
+    delayed = ArxModel(model.a, model.b, 1, model.dt)
+    for plant in (model, delayed):
+        rows = np.repeat(tables, 3, axis=0)
+        steps = np.tile([300.0, -300.0, 26.0], 3)
+        batch = closed_loop(plant, rows, steps, 1.0)
+        for row, table, step in zip(batch, rows, steps):
+            assert row == pytest.approx(reference_loop(plant, table, step, 1.0), abs=1e-9)
+
+
+def test_the_early_stop_waits_for_a_sluggish_plant():
+    """A long lag keeps the plant coasting after the controller rests: the batch stops only once it moves less
+    than 1e-6 counts a sample, so the samples it repeats stay within 1e-5 of the loop's."""
+    model = lagged_integrator(0.8, 2.0, 0.005)
+    tables = np.array([ADAPTATION.tables[0]] * 2)
+    steps = np.array([26.0, -13.0])
+    for row, step in zip(closed_loop(model, tables, steps, 20.0), steps):
+        assert row == pytest.approx(reference_loop(model, tables[0], step, 20.0), abs=1e-5)
+
+
+def test_the_lagged_integrator_keeps_its_sample_time():
+    assert lagged_integrator(0.8, 0.17, 0.01).dt == 0.01
+
+
+def test_the_prediction_uses_the_adaptations_design_and_tolerance():
+    design = FuzzyDesign(dead_zone=(90.0, 165.0))
+    adaptation = Adaptation(design=design, requirement=Requirement(steady_state_error=5.0), steps=(100.0,))
+    model = plant_arx(Bl=0.8)
+    response = closed_loop(model, adaptation.tables[:1], np.array([100.0]), adaptation.horizon, design)[0]
+    time = np.arange(len(response)) * model.dt
+    predicted = adaptation.predict(model)[0][0].as_dict()  # within the early stop's drift (the batch has 21 rows)
+    assert predicted == pytest.approx(performance_of(time, response, 100.0, tolerance=5.0).as_dict(), abs=1e-6)

@@ -157,6 +157,8 @@ def test_the_feature_matrix_takes_the_named_columns_in_order():
     assert definition.matrix(table).tolist() == [[0.5, 1.0, 2.0, 3.0], [5.0, 10.0, 20.0, 30.0]]
     renamed = table.rename(columns=lambda c: c.replace("identification.", "id/"))
     assert definition.matrix(renamed, prefix="id/").tolist() == [[0.5, 1.0, 2.0, 3.0], [5.0, 10.0, 20.0, 30.0]]
+    whole = pd.DataFrame({f"identification.{n}": [1, 2] for n in definition.names})  # integer columns
+    assert definition.matrix(whole).dtype == float
     with pytest.raises(KeyError, match=r"^'the table has no column identification\.b1'$"):
         definition.matrix(table.drop(columns=["identification.b1", "identification.b2"]))
 

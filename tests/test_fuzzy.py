@@ -199,3 +199,13 @@ def test_the_rest_hold_counts_the_threshold_itself_as_large():
     assert [hold(e, False) for e in (3, -3, 0)] == [1, 0, 0]  # two samples of |e| = 3 wake it; then it moves
     assert [hold(0, True) for _ in range(3)] == [0, 0, 1]  # two stops in a row: at rest from the third sample
     assert [hold(e, False) for e in (2.999, 2.999, 2.999)] == [1, 1, 1]
+
+
+def test_the_spike_of_a_fast_set_warns_nothing():
+    """y1 = 1 and y2 = 254 make a ramp of no width, where 0 / 0 and x / 0 are computed and discarded."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sets = output_sets(1.0, 254.0, DESIGN)
+    assert np.isfinite(sets).all()
