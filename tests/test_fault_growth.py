@@ -315,3 +315,18 @@ def test_the_rho_ramp_by_hand():
     growth = FaultGrowth(states=5)
     assert rho_ramp(growth).tolist() == pytest.approx([1.0, 1.1875, 1.375, 1.5625, 1.75])
     assert rho_ramp(growth, rho_failed=3.0).tolist() == pytest.approx([1.0, 1.5, 2.0, 2.5, 3.0])
+
+
+def test_a_life_takes_rho_as_a_number_an_array_or_a_function():
+    growth, observation = FaultGrowth.for_mode("bearing"), NoisyAdaptiveSpace()
+    default = simulate_life(growth, observation, np.random.default_rng(3))
+    assert np.array_equal(default.ds, simulate_life(growth, observation, np.random.default_rng(3), 1.0).ds)
+    assert set(default.rho) == {1.0} and default.ds[-1] == growth.fail_state and default.ds[-2] < growth.fail_state
+    ramp = rho_ramp(growth)
+    as_array = simulate_life(growth, observation, np.random.default_rng(4), ramp)
+    as_function = simulate_life(growth, observation, np.random.default_rng(4), lambda ds: ramp[ds])
+    assert np.array_equal(as_array.ds, as_function.ds) and as_array.rho.tolist() == ramp[as_array.ds[:-1]].tolist()
+    assert np.array_equal(simulate_lives(1, growth, observation, seed=5)[0].rho,
+                          simulate_lives(1, growth, observation, seed=5, rho=1.0)[0].rho)
+    with pytest.raises(ValueError, match="^no failure within 3 cycles$"):
+        simulate_life(growth, observation, np.random.default_rng(3), max_cycles=3)

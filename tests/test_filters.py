@@ -225,3 +225,16 @@ def test_the_particle_filter_settings_at_their_boundaries(particles, below, vali
         with pytest.raises(ValueError, match=rf"^a particle filter needs >= 1 particle and resample_below in "
                                              rf"\[0, 1\], not {particles}, {below}$"):
             ParticleFilter(TINY, n_particles=particles, resample_below=below)
+
+
+def test_the_first_passage_guards_at_their_boundaries():
+    from cosim.prognostics.first_passage import expected_cycles_to_failure, first_passage_pmf
+
+    slow = np.array([[0.99, 0.01], [0.0, 1.0]])
+    assert first_passage_pmf(slow, [0, 1], tol=1e-3, max_cycles=688).shape == (2, 689)  # failed given as 0/1
+    with pytest.raises(ValueError, match="within 687 cycles"):
+        first_passage_pmf(slow, [0, 1], tol=1e-3, max_cycles=687)
+    assert expected_cycles_to_failure(slow, [0, 1]) == pytest.approx([100.0, 0.0])
+    growing = np.array([[1.2, -0.2], [0.0, 1.0]])  # not a chain: (I - Q) t = 1 solves to t = -5
+    with pytest.raises(ValueError, match="^some state never reaches failure: the expected life is infinite$"):
+        expected_cycles_to_failure(growing, np.array([False, True]))
