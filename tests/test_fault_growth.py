@@ -330,3 +330,9 @@ def test_a_life_takes_rho_as_a_number_an_array_or_a_function():
                           simulate_lives(1, growth, observation, seed=5, rho=1.0)[0].rho)
     with pytest.raises(ValueError, match="^no failure within 3 cycles$"):
         simulate_life(growth, observation, np.random.default_rng(3), max_cycles=3)
+
+
+def test_the_activation_probability_starts_the_walk_at_its_lowest_level():
+    growth = FaultGrowth(EnvironmentalStress(levels=2, bounded_weight=0.5), beta_true=0.8, beta_spread=0.25)
+    assert growth.activation_probability(1.2) == growth.activation_probability(1.2, walk=0) != \
+        growth.activation_probability(1.2, walk=1)
