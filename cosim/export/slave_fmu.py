@@ -10,7 +10,10 @@ model description is checked with fmpy.validation before the FMU is moved to its
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -48,9 +51,6 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
     cls = slave_class(type_name)
     cls(type_name.replace("-", "_"), **_absolute_paths(cls, parameters))  # checks every value before building
     library, base = _LIBRARY[fmi_version]
-    from importlib import import_module
-
-    builder = import_module(f"{library}.builder").FmuBuilder
     output = Path(output)
     with tempfile.TemporaryDirectory(prefix="cosim-export-") as folder:
         folder = Path(folder)
@@ -62,7 +62,7 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
         configuration.write_text(json.dumps({"cosim": __version__, "type": type_name,
                                              "parameters": _absolute_paths(cls, parameters)}, indent=1),
                                  encoding="utf-8")
-        built = builder.build_FMU(script, dest=folder / "built", project_files=[configuration])
+        built = _build(library, script, configuration, folder / "built")
         _validate(built)
         try:
             output.parent.mkdir(parents=True, exist_ok=True)
@@ -70,6 +70,22 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
         except OSError as error:
             raise CosimError(f"-o {shown_path(output)}: cannot write it ({error.strerror or error})") from None
     return output
+
+
+def _build(library: str, script: Path, configuration: Path, dest: Path) -> Path:
+    """The library's builder in a fresh interpreter that imports this cosim: a pythonfmu FMU loaded in this
+    process puts the copy of the library it carries (resources/pythonfmu, without the binaries, deleted with
+    the FMU) first on sys.path, and a builder imported from there writes an FMU without binaries."""
+    package_root = str(Path(__file__).resolve().parents[2])
+    environment = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [package_root,
+                                                                             os.environ.get("PYTHONPATH")]))}
+    done = subprocess.run([sys.executable, "-m", library, "build", "-f", str(script), "-d", str(dest),
+                           str(configuration)], capture_output=True, text=True, env=environment)
+    built = sorted(dest.glob("*.fmu"))
+    if done.returncode or not built:
+        lines = (done.stderr or done.stdout).strip().splitlines() or ["no output"]
+        raise ExportError(f"{library} could not build the FMU: {lines[-1][:200]}")
+    return built[0]
 
 
 def _absolute_paths(cls, parameters: dict) -> dict:
