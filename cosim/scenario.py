@@ -194,17 +194,6 @@ def _apply_overrides(reader: TomlReader, slaves_table: dict, sets: list[str], fm
         reader.overridden.add(f"slaves.{name}.start.{variable}")
 
 
-def _resolve_paths(parameters: dict, cls: type[PythonSlave], folder: Path) -> dict:
-    """File parameters of a Python slave are relative to the connection file, as FMU paths are."""
-    def resolved(name: str, value):
-        declared = cls.parameter(name)
-        if declared is None or declared.kind != "path" or not isinstance(value, str) or not value or "\0" in value:
-            return value  # the declaration's check reports what is wrong
-        return str(folder / value) if not Path(value).is_absolute() else value
-
-    return {name: resolved(name, value) for name, value in parameters.items()}
-
-
 def _build_slave(reader: TomlReader, name: str, spec: dict) -> tuple[Slave, int]:
     key = f"slaves.{name}"
     spec = reader.table(key, SLAVE_KEYS, spec)
@@ -250,7 +239,7 @@ def _build_slave(reader: TomlReader, name: str, spec: dict) -> tuple[Slave, int]
         if not isinstance(parameters, dict):
             raise reader.error(f"{key}.parameters", "must be a table")
         try:
-            slave = cls(name, **_resolve_paths(parameters, cls, reader.path.parent))
+            slave = cls(name, **cls.paths_resolved(parameters, reader.path.parent))
         except ParameterError as error:
             raise reader.error(f"{key}.parameters.{error.parameter}", error.problem) from None
         except CosimError as error:

@@ -49,7 +49,8 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
     if fmi_version not in FMI_VERSIONS:
         raise CosimError(f"FMI version {fmi_version} is not one of {', '.join(map(str, FMI_VERSIONS))}")
     cls = slave_class(type_name)
-    cls(type_name.replace("-", "_"), **_absolute_paths(cls, parameters))  # checks every value before building
+    parameters = cls.paths_resolved(parameters, Path.cwd())  # the FMU runs elsewhere
+    cls(type_name.replace("-", "_"), **parameters)  # checks every value before building
     library, base = _LIBRARY[fmi_version]
     output = Path(output)
     with tempfile.TemporaryDirectory(prefix="cosim-export-") as folder:
@@ -60,7 +61,7 @@ def export_slave(type_name: str, parameters: dict, output: str | Path, fmi_versi
                           encoding="utf-8")
         configuration = folder / CONFIGURATION
         configuration.write_text(json.dumps({"cosim": __version__, "type": type_name,
-                                             "parameters": _absolute_paths(cls, parameters)}, indent=1),
+                                             "parameters": parameters}, indent=1),
                                  encoding="utf-8")
         built = _build(library, script, configuration, folder / "built")
         _validate(built)
@@ -86,12 +87,6 @@ def _build(library: str, script: Path, configuration: Path, dest: Path) -> Path:
         lines = (done.stderr or done.stdout).strip().splitlines() or ["no output"]
         raise ExportError(f"{library} could not build the FMU: {lines[-1][:200]}")
     return built[0]
-
-
-def _absolute_paths(cls, parameters: dict) -> dict:
-    """File parameters given relative to the working directory, made absolute: the FMU runs elsewhere."""
-    return {name: str(Path(value).resolve()) if getattr(cls.parameter(name), "kind", "") == "path" and
-            isinstance(value, str) and value and "\0" not in value else value for name, value in parameters.items()}
 
 
 def _validate(fmu: Path) -> None:

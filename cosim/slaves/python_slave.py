@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -84,6 +85,18 @@ class PythonSlave(Slave):
     @classmethod
     def parameter(cls, name: str) -> Parameter | None:
         return next((p for p in cls.PARAMETERS if p.name == name), None)
+
+    @classmethod
+    def paths_resolved(cls, parameters: dict, folder: Path) -> dict:
+        """`parameters` with each relative file parameter taken relative to `folder` (a scenario's file
+        parameters are relative to the scenario, as its FMU paths are; an exported FMU's to where it was made)."""
+        def resolved(name: str, value):
+            declared = cls.parameter(name)
+            if declared is None or declared.kind != "path" or not isinstance(value, str) or not value or "\0" in value:
+                return value  # the declaration's check reports what is wrong
+            return str(folder / value) if not Path(value).is_absolute() else value
+
+        return {name: resolved(name, value) for name, value in parameters.items()}
 
     def fail(self, parameter: str, problem: str) -> ParameterError:
         """The error for a parameter whose value the slave refuses for a reason its declaration cannot say."""
