@@ -4,8 +4,10 @@
   (the CLI's commands), so a `kill` ends a run as Ctrl-C does: rows kept, side file saying so.
 - A KeyboardInterrupt that lands inside a ctypes callback (CVode's right-hand side, an FMU's logger) would be
   printed and swallowed by ctypes ("Exception ignored on calling ctypes callback function"). Callbacks
-  wrapped by `guarded` catch it instead; it is raised again as soon as Python runs outside any callback
-  (a 1 ms timer, SIGALRM), and CVode's callbacks stop CVode at once so the solver returns.
+  wrapped by `guarded` keep it instead; it is raised again as soon as Python runs outside any callback
+  (a 1 ms timer, SIGALRM), and CVode's callbacks stop CVode at once so the solver returns. Python handles a
+  signal at the next bytecode, which may be a callback's first, before its `try`: the handlers look at the
+  frames they interrupted, not at a counter the callback has not yet raised.
 - `shielded()` holds further signals while results are written: a second Ctrl-C during the writing is noted,
   not raised, so it cannot cut the file it is writing.
 """
@@ -16,6 +18,7 @@ import signal
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from types import FrameType
 
 
 class Interrupted(KeyboardInterrupt):
@@ -27,7 +30,6 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal_name)
 
 
-_depth = 0  # ctypes callbacks running now
 _pending: BaseException | None = None
 
 
@@ -35,10 +37,29 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _raise_later(signum, frame) -> None:
-    """SIGALRM: raise the interrupt a callback caught, once no callback runs."""
+def _in_callback(frame: FrameType | None) -> bool:
+    """Whether `frame`, the one a signal handler interrupted, is a guarded callback's or runs inside one."""
+    while frame is not None:
+        if frame.f_code.co_qualname == "guarded.<locals>.callback" and frame.f_code.co_filename == __file__:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _keep(error: BaseException) -> None:
+    """Hold `error` until Python runs outside every callback (checked every millisecond)."""
     global _pending
-    if _depth:
+    if _pending is None:
+        _pending = error
+        if _main_thread():
+            signal.signal(signal.SIGALRM, _raise_later)
+            signal.setitimer(signal.ITIMER_REAL, 0.001)
+
+
+def _raise_later(signum, frame) -> None:
+    """SIGALRM: raise the interrupt a callback kept, once no callback runs."""
+    global _pending
+    if _in_callback(frame):
         signal.setitimer(signal.ITIMER_REAL, 0.001)
         return
     error, _pending = _pending, None
@@ -61,27 +82,24 @@ def guarded(function: Callable, on_error: Callable[[BaseException], object]) -> 
     callback returns at once through `on_error`."""
 
     def callback(*args):
-        global _depth, _pending
-        _depth += 1
         try:
             if _pending is not None:
                 return on_error(_pending, *args)
             return function(*args)
         except BaseException as error:  # noqa: BLE001 - the point: nothing escapes into ctypes
-            if isinstance(error, KeyboardInterrupt) and _pending is None:
-                _pending = error
-                if _main_thread():
-                    signal.signal(signal.SIGALRM, _raise_later)
-                    signal.setitimer(signal.ITIMER_REAL, 0.001)
+            if isinstance(error, KeyboardInterrupt):  # Python's own SIGINT handler, outside signals_stop_the_run
+                _keep(error)
             return on_error(error, *args)
-        finally:
-            _depth -= 1
 
     return callback
 
 
 def _stop(signum, frame) -> None:
-    raise Interrupted(signal.Signals(signum).name)
+    error = Interrupted(signal.Signals(signum).name)
+    if _in_callback(frame):
+        _keep(error)  # the callback sees it pending and returns at once
+        return
+    raise error
 
 
 @contextmanager

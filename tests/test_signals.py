@@ -149,3 +149,20 @@ def test_a_signalled_campaign_leaves_no_process_behind(tmp_path, scratch, signal
                                                f"in {tmp_path / 'out' / 'points'}; run the campaign again to run "
                                                f"the others"]
     assert_all_gone(children, scratch)
+
+
+def test_a_signal_at_a_callbacks_first_bytecode_is_kept_not_lost_in_ctypes():
+    """Python may handle a signal at a callback's first bytecode, before its `try` (CI saw exit 4 and exit 0
+    after a Ctrl-C): the handler, given that frame, keeps the interrupt; the next callback stops at once and
+    the interrupt is raised as soon as no callback runs."""
+    from cosim import interrupts
+
+    frames, errors = [], []
+    callback = interrupts.guarded(lambda: frames.append(sys._getframe(1)), lambda error: errors.append(error) or -1)
+    callback()  # frames[0]: the callback's own frame, as the handler would see it at its first bytecode
+    with interrupts.signals_stop_the_run():
+        interrupts._stop(signal.SIGINT, frames[0])  # does not raise: it would have raised into ctypes
+        assert callback() == -1 and len(frames) == 1 and isinstance(errors[0], interrupts.Interrupted)
+        with pytest.raises(interrupts.Interrupted):
+            time.sleep(1.0)  # the kept interrupt is raised here, outside any callback
+    assert interrupts._pending is None
