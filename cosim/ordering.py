@@ -94,16 +94,32 @@ def gauss_seidel_order(slaves: Mapping[str, Slave], connections: Sequence[Connec
 
     Binding connections can form a cycle between slaves without an algebraic loop between variables (A.y1
     feeds B's feedthrough input, B's other output feeds A's); the first declared slave of such a cycle then
-    steps first and the connection into it passes the held value (see `fresh_connections`).
+    steps first and the connection into it passes the held value (see `fresh_connections`). A slave fed by
+    the cycle waits for it, wherever it is declared.
     """
     binding = [(c.source, c.target) for c in connections if c.source != c.target and _binding(slaves, c)]
     remaining, order = list(slaves), []
     while remaining:
-        ready = [n for n in remaining if not any(t == n and s in remaining and s != n for s, t in binding)]
-        chosen = (ready or remaining)[0]
+        # Next: the first declared slave whose producers (direct or not) all also depend on it, i.e. lie on a
+        # cycle with it; without cycles, a slave whose producers have all stepped.
+        chosen = next(n for n in remaining
+                      if _reachable(n, binding, remaining, upstream=True) <= _reachable(n, binding, remaining))
         order.append(chosen)
         remaining.remove(chosen)
     return order
+
+
+def _reachable(start: str, edges: Sequence[tuple[str, str]], among: Sequence[str], upstream: bool = False) -> set[str]:
+    """The slaves of `among` that `start` feeds over `edges` (those that feed it, upstream), and itself."""
+    found, frontier = {start}, [start]
+    while frontier:
+        node = frontier.pop()
+        for source, target in edges:
+            before, after = (target, source) if upstream else (source, target)
+            if before == node and after in among and after not in found:
+                found.add(after)
+                frontier.append(after)
+    return found
 
 
 def fresh_connections(slaves: Mapping[str, Slave], connections: Sequence[Connection],

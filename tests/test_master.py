@@ -277,6 +277,9 @@ def test_a_binding_cycle_between_slaves_steps_its_first_declared_slave_first(dec
     assert fresh_connections(slaves, cycle, order) == ([True, False] if declared[0] == "a" else [False, True])
     tail = Connection("b", "y", "c", "u")  # c, declared after the cycle, is fed fresh by it
     assert gauss_seidel_order({**slaves, "c": gain("c")}, cycle + [tail]) == declared + ["c"]
+    # c declared first still waits for b (it stepped first, unfed, when no slave was ready)
+    assert gauss_seidel_order({"c": gain("c"), **slaves}, cycle + [tail]) == \
+        (["a", "b", "c"] if declared[0] == "a" else ["b", "c", "a"])
 
 
 def test_a_slave_feeding_itself_neither_binds_nor_moves():
