@@ -66,49 +66,60 @@ class _Stepper:
 Due = tuple  # (multiple: the slave steps when (k + 1) % multiple == 0, or 0: always; do_step, lag, length, fresh)
 
 
-def _step_lines(held: Sequence[tuple[int, Sequence[Transfer]]], due: Sequence[Due], names: dict) -> list[str]:
+def _step_lines(held: Sequence[tuple[int, Sequence[Transfer]]], due: Sequence[Due],
+                names: dict) -> list[tuple[str, int | None]]:
     """Communication step k (at t) as straight-line calls: the held transfers of the macro steps that begin
     at k, then per slave due at k its fresh transfers and its do_step; a slave of step multiple m > 1 under
     its condition (k % m), so that no schedule over the multiples' common period is built (99991 and 99989
-    would give ten billion entries). The callables go into `names`."""
-    lines = []
+    would give ten billion entries). The callables go into `names`; each line comes with the index in `due`
+    of the slave whose do_step it calls (None for any other line)."""
+    lines: list[tuple[str, int | None]] = []
+
+    def add(block: list[tuple[str, int | None]], condition: str | None) -> None:
+        lines.extend(block if condition is None else [(condition, None)] + [("    " + c, i) for c, i in block])
+
     for i, (multiple, pulls) in enumerate(held):
         block = []
         for j, pull in enumerate(pulls):
             names[f"held{i}_{j}"] = pull
-            block.append(f"held{i}_{j}()")
-        lines += block if multiple == 1 else [f"if k % {multiple} == 0:"] + ["    " + line for line in block]
+            block.append((f"held{i}_{j}()", None))
+        add(block, None if multiple == 1 else f"if k % {multiple} == 0:")
     for i, (multiple, do_step, lag, length, fresh) in enumerate(due):
         block = []
         for j, pull in enumerate(fresh):
             names[f"fresh{i}_{j}"] = pull
-            block.append(f"fresh{i}_{j}()")
+            block.append((f"fresh{i}_{j}()", None))
         names[f"step{i}"], names[f"length{i}"] = do_step, length
-        block.append(f"step{i}({'t' if lag == 0 else f'start_time + (k - {lag}) * h'}, length{i})")
-        lines += block if multiple in (0, 1) else [f"if (k + 1) % {multiple} == 0:"] + ["    " + line for line in block]
+        block.append((f"step{i}({'t' if lag == 0 else f'start_time + (k - {lag}) * h'}, length{i})", i))
+        add(block, None if multiple in (0, 1) else f"if (k + 1) % {multiple} == 0:")
     return lines
 
 
 def _compile_loop(held: Sequence[tuple[int, Sequence[Transfer]]], due: Sequence[Due], start_time: float, h: float,
                   manipulators: Sequence[Manipulator], observers: Sequence[Observer]) -> Callable:
     """`loop(first, last)`: communication steps first .. last - 1 as one generated function, returning (steps
-    made, the Terminated request or None).
+    made, the Terminated request or None, and the index in `due` of the slave whose do_step raised it: None
+    when a transfer did, before that slave stepped).
 
     With ~8 slaves and millions of steps, the loops, tuple unpacking and look-ups this saves are the master's
     overhead over the FMUs' own calls (generated code, as the standard library's dataclasses make theirs);
-    a try block costs nothing until a slave asks to terminate."""
+    a try block costs nothing until a slave asks to terminate, and the line it was raised at says where."""
     names: dict[str, object] = {"start_time": start_time, "h": h, "manipulators": manipulators,
                                 "observers": observers, "Terminated": Terminated}
-    body = ["t = start_time + k * h"]
+    body: list[tuple[str, int | None]] = [("t = start_time + k * h", None)]
     if manipulators:
-        body += ["for manipulator in manipulators:", "    manipulator.manipulate(k, t)"]
+        body += [("for manipulator in manipulators:", None), ("    manipulator.manipulate(k, t)", None)]
     body += _step_lines(held, due, names)
     if observers:
-        body += ["time = start_time + (k + 1) * h", "for observer in observers:",
-                 "    observer.observe(k + 1, time)"]
+        body += [(line, None) for line in ("time = start_time + (k + 1) * h", "for observer in observers:",
+                                           "    observer.observe(k + 1, time)")]
     source = ["def loop(first, last):", "    k = first", "    try:", "        for k in range(first, last):"]
-    source += ["            " + line for line in body]
-    source += ["    except Terminated as request:", "        return k, request", "    return last, None"]
+    stepping = {len(source) + 1 + n: i for n, (_, i) in enumerate(body) if i is not None}  # line number -> due
+    names["stepping"] = stepping
+    source += ["            " + line for line, _ in body]
+    source += ["    except Terminated as request:",
+               "        return k, request, stepping.get(request.__traceback__.tb_lineno)",
+               "    return last, None, None"]
     exec("\n".join(source), names)  # noqa: S102 - the source is ours, built from names only
     return names["loop"]
 
@@ -191,23 +202,21 @@ class Master:
         return [(s.multiple, s.slave.do_step, s.multiple - 1, s.step, tuple(s.fresh)) for s in steppers
                 if k < 0 or (k + 1) % s.multiple == 0]
 
-    def _finish_step(self, request: Terminated, due: list[Due], k: int, start_time: float) -> int:
-        """The slaves after the one that asked to terminate make their step, so the last row is at one time;
-        returns the communication steps made. A request from a held transfer (a Model Exchange FMU's event
-        when its input changed) comes before any slave of step k stepped: the run then ends at step k."""
-        asking = self.slaves[request.slave].do_step
-        if not any(do_step == asking for _, do_step, *_ in due):
+    def _finish_step(self, due: list[Due], asking: int | None, k: int, start_time: float) -> int:
+        """The slaves due after the one that asked to terminate in its do_step (`asking`, its index in `due`)
+        make their step, so the last row is at one time; returns the communication steps made. A request
+        from a transfer (a Model Exchange FMU's event when its input changed) comes before the asking slave
+        stepped: the run then ends at step k."""
+        if asking is None:
             return k
-        stepped = False
-        for _, do_step, lag, length, fresh in due:
-            if stepped:
+        for multiple, do_step, lag, length, fresh in due[asking + 1:]:
+            if multiple in (0, 1) or (k + 1) % multiple == 0:
                 try:
                     for pull in fresh:
                         pull()
                     do_step(start_time + (k - lag) * self.step, length)
                 except Terminated:
                     pass
-            stepped = stepped or do_step == asking
         return k + 1
 
     def run(self, start_time: float, stop_time: float, start_values: Mapping[str, Mapping[str, float]] | None = None,
@@ -251,16 +260,16 @@ class Master:
                 manipulator.start(self, start_time)
             h = self.step
             held = [(s.multiple, s.held) for s in steppers if s.held]
-            loop = _compile_loop(held, self._due(steppers, -1, steps), start_time, h, manipulators, observers)
-            final = _compile_loop(held, self._due(steppers, steps - 1, steps), start_time, h, manipulators,
-                                  observers)
-            k, request = loop(0, steps - 1)
+            every, last = self._due(steppers, -1, steps), self._due(steppers, steps - 1, steps)
+            loop = _compile_loop(held, every, start_time, h, manipulators, observers)
+            final = _compile_loop(held, last, start_time, h, manipulators, observers)
+            k, request, asking = loop(0, steps - 1)
             if request is None:
-                k, request = final(steps - 1, steps)
+                k, request, asking = final(steps - 1, steps)
             time = start_time + k * h
             if request is not None:
                 self.terminated = request
-                made = self._finish_step(request, self._due(steppers, k, steps), k, start_time)
+                made = self._finish_step(last if k == steps - 1 else every, asking, k, start_time)
                 time = start_time + made * h
                 for observer in observers:
                     if made > k:

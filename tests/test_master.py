@@ -478,7 +478,11 @@ def test_a_termination_in_the_last_step_or_of_a_multi_rate_slave():
     assert [t for t, *_ in fast.calls] == [0.0, 0.5, 1.0, 1.5]
 
 
-def test_a_termination_from_a_held_transfer_ends_the_run_before_the_step():
+@pytest.mark.parametrize("multiple", [2, 1])
+def test_a_termination_from_a_held_transfer_ends_the_run_before_the_step(multiple):
+    """With multiple 1 the asking slave is due in the step it refused: the slaves after it must not step
+    either (they did, and the last row mixed times 1.0 and 1.5)."""
+
     class Refusing(Probe):
         def transfer(self, names, reader):
             pull = super().transfer(names, reader)
@@ -492,10 +496,10 @@ def test_a_termination_from_a_held_transfer_ends_the_run_before_the_step():
     calls = []
     refusing, ramp = Refusing("refusing"), Ramp("ramp")
     master = Master({"refusing": refusing, "ramp": ramp}, [Connection("ramp", "y", "refusing", "u")], 0.5,
-                    step_multiples={"refusing": 2})  # its macro step [1, 2] begins at k = 2 with ramp(1) = 1
+                    step_multiples={"refusing": multiple})  # a macro step begins at k = 2 with ramp(1) = 1
     assert master.fresh == [False] and master.run(0.0, 3.0, observers=[Log(calls)]) == 1.0
-    assert refusing.calls == [(0.0, 1.0, 0.0)] and calls[-2:] == [("terminated", 2, 1.0, "refusing"),
-                                                                  ("finish", None)]
+    assert refusing.calls == ([(0.0, 1.0, 0.0)] if multiple == 2 else [(0.0, 0.5, 0.0), (0.5, 0.5, 0.5)])
+    assert calls[-2:] == [("terminated", 2, 1.0, "refusing"), ("finish", None)]
     assert [c for c in calls if c[0] == "observe"] == [("observe", 1, 0.5), ("observe", 2, 1.0)]  # no repeat
 
 
