@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cosim.prognostics.metrics import (RulDistribution, alpha_lambda, convergence, coverage,
-                                       cumulative_relative_accuracy, phm08_score, prognostic_horizon,
-                                       relative_accuracy, rul_error)
+                                       cumulative_relative_accuracy, log_score, phm08_score,
+                                       prognostic_horizon, relative_accuracy, rul_error)
 
 EOL = 100.0
 
@@ -68,6 +68,14 @@ def test_phm08_score_punishes_late_predictions_more():
 
 def test_coverage_counts_the_bounds_as_inside():
     assert coverage([1, 5, 0], [3, 9, 2], [3, 4, 0]) == pytest.approx(2 / 3)
+
+
+def test_log_score_is_the_mean_log_probability_of_the_true_rul():
+    times = np.array([0.0, 50.0])  # true RULs 100 and 50
+    sharp, wide = RulDistribution.from_samples([100, 50]), RulDistribution.from_samples([50, 100, 150, 200])
+    assert log_score(times, [sharp, wide], EOL) == pytest.approx((np.log(0.5) + np.log(0.25)) / 2)
+    assert log_score(times, [sharp, sharp], EOL) > log_score(times, [wide, wide], EOL)
+    assert log_score(times, [sharp, point(49)], EOL) == -np.inf  # the truth held impossible
 
 
 def needs_progpy() -> None:

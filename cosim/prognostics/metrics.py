@@ -13,7 +13,10 @@ A prediction is a `RulDistribution`: a pmf over RUL = 0, 1, .. (what the filters
 - convergence of a metric M(t_i): the distance from (t_P, 0) to the centroid of the area under M (piecewise
   constant between predictions);
 - the PHM08 score, d = predicted - true: exp(-d / 13) - 1 for d < 0 and exp(d / 10) - 1 for d >= 0 (late costs more);
-- coverage: the share of predictions whose interval holds the true RUL.
+- coverage: the share of predictions whose interval holds the true RUL;
+- the log score: the mean log probability the predictions gave the true RUL (not Saxena's: a proper scoring
+  rule, Gneiting and Raftery 2007, best in expectation for the true law, so it rewards calibration as well as
+  sharpness; -inf when a prediction held the truth impossible).
 """
 
 from __future__ import annotations
@@ -119,3 +122,11 @@ def phm08_score(predicted: np.ndarray, truth: np.ndarray) -> float:
 def coverage(lower: np.ndarray, upper: np.ndarray, truth: np.ndarray) -> float:
     truth = np.asarray(truth)
     return float(np.mean((np.asarray(lower) <= truth) & (truth <= np.asarray(upper))))
+
+
+def log_score(times: np.ndarray, predictions: Sequence[RulDistribution], end_of_life: float) -> float:
+    """The mean over the predictions of log Pr(RUL = r*(t))."""
+    truth = true_rul(times, end_of_life)
+    probabilities = np.array([p.mass_within(r, r) for p, r in zip(predictions, truth)])
+    with np.errstate(divide="ignore"):
+        return float(np.log(probabilities).mean())
