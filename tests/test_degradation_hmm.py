@@ -17,7 +17,7 @@ from cosim.prognostics.degradation_hmm import DegradationHmm
 from cosim.prognostics.exact_filter import ExactFilter
 from cosim.prognostics.hmm_file import load_hmm, save_hmm
 from cosim.prognostics.particle_filter import ParticleFilter
-from cosim.studies.synthetic_prognostics import held_out_log_likelihood, lives_of, score_life, true_hmm
+from cosim.studies.synthetic_prognostics import held_out_log_likelihood, lives_of, model_selection, score_life, true_hmm
 
 MODE, SEED = "armature-wear", 1
 
@@ -70,12 +70,34 @@ def test_forward_algorithm_agrees_with_hmmlearn(learnt, lives):
             assert posterior == pytest.approx(reference.predict_proba(symbols[:cycle + 1])[-1], abs=1e-9)
 
 
+#: the study's default structure with geometric (1) and Erlang (2) sojourns: what the RUL log score decides
+SOJOURNS = tuple(("gaussian", 50, 2, False, k) for k in (1, 2))
+
+
 @pytest.fixture(scope="module")
-def learnt_by_mode(learnt, lives):
-    """The default HMM of each growth law, with its lives."""
-    friction = lives_of("load-friction", SEED)
-    return {MODE: (learnt, lives), "load-friction": (
-        fit_hmm([life.adaptive_space for life in friction["training"]], seed=SEED, mode="load-friction"), friction)}
+def selection_by_mode():
+    """The study's model selection between the two sojourn shapes, per growth law: its rows and chosen HMM."""
+    return {mode: model_selection(mode, SEED, SOJOURNS) for mode in (MODE, "load-friction")}
+
+
+@pytest.fixture(scope="module")
+def learnt_by_mode(selection_by_mode):
+    """The chosen HMM of each growth law, with its lives."""
+    return {mode: (hmm, lives_of(mode, SEED)) for mode, (_, hmm) in selection_by_mode.items()}
+
+
+@pytest.mark.parametrize("mode, substates", [(MODE, 2), ("load-friction", 1)])
+def test_the_rul_log_score_chooses_erlang_sojourns_only_where_the_stress_has_no_memory(selection_by_mode, mode,
+                                                                                       substates):
+    """The AS log-likelihood prefers the geometric sojourns for both laws; the log score of the RUL predictions
+    on the validation lives sees the calibration: under unbounded stress the geometric sojourns' intervals are
+    too wide, under the bounded stress's memory the Erlang sojourns' too narrow."""
+    rows, chosen = selection_by_mode[mode]
+    assert [row["chosen"] for row in rows] == [k == substates for *_, k in SOJOURNS]
+    assert chosen.metadata["substates"] == substates
+    geometric, erlang = rows
+    assert erlang["validation_coverage"] < geometric["validation_coverage"]
+    assert geometric["held_out_log_likelihood"] > erlang["held_out_log_likelihood"]  # it would choose geometric
 
 
 @pytest.fixture(scope="module")
@@ -85,11 +107,7 @@ def scores_by_mode(learnt_by_mode):
             for mode, (hmm, lives) in learnt_by_mode.items()}
 
 
-@pytest.mark.parametrize("mode", [
-    pytest.param(MODE, marks=pytest.mark.xfail(strict=True, reason=(
-        "not met: under unbounded stress the learnt HMM's intervals are too wide: coverage 99.2 % here, "
-        "99.7 +- 0.3 % over 5 seeds (results/prognostics), where the true chain covers 97.7 %"))),
-    "load-friction"])
+@pytest.mark.parametrize("mode", [MODE, "load-friction"])
 def test_the_97_percent_intervals_cover_95_to_99_percent_of_50_held_out_lives(scores_by_mode, mode):
     """The issue's acceptance, over the (life, prediction time) pairs."""
     scores = scores_by_mode[mode]

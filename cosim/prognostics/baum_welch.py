@@ -13,8 +13,9 @@ Emission models (the free 100 x 100 table of a 100-state HMM has more parameters
 - "categorical": a free pmf per state (hmmlearn's CategoricalHMM, maximum likelihood, so the zeros that keep
   AS = 1 to the failed state survive), mixed afterwards with a little of the uniform pmf, so that an AS value
   unseen in a state in training is unlikely rather than impossible.
-Fewer hidden states than the truth's 100 is the third lever; held-out log-likelihood picks among them
-(`cosim/studies/synthetic_prognostics.py`), and the defaults are its choice.
+Fewer hidden states than the truth's 100 is the third lever; the held-out log-likelihood of the AS picks among
+them (`cosim/studies/synthetic_prognostics.py`), and the defaults are its choice. That study then chooses each
+growth law's HMM, its sojourns included, by the log score of its RUL predictions on validation lives.
 
 Sojourns: a state of a first-order chain is left after a geometric time, whose spread (sd about its mean) is
 wider than that of the true chain's many small steps, so the learnt life is too uncertain. `substates=k` makes

@@ -4,18 +4,26 @@ AS its observation, and the HMM learnt from 10 lives is judged against what the 
     python -m cosim.studies.synthetic_prognostics --out results/prognostics [--seeds 3]
 
 For each seed, from lives each drawn with its own generator (training, validation and test sets apart):
-- model selection: the held-out log-likelihood (per observation, on 10 validation lives) of the candidate
-  emission models, state counts and jump widths, and of the homogeneous-chain baseline;
-- per growth law, the default HMM learnt from 10 lives: its expected cycles to failure against the true
-  chain's, and on 50 test lives the coverage of the 97 % RUL intervals over (life, prediction time) pairs, the
-  share of lives passing alpha-lambda (alpha 0.2, beta 0.5, lambda 0.5), the prognostic horizon and the
-  cumulative relative accuracy, for the particle filter, the exact filter and the true chain as the oracle;
+- model selection: on 10 validation lives, the held-out log-likelihood of the AS (per observation) of the
+  candidate emission models, state counts, jump widths and sojourn shapes (substates), and of the
+  homogeneous-chain baseline, and the log score and the coverage of their RUL predictions;
+- per growth law, the HMM learnt from 10 lives that the validation lives' RUL log score chose among the
+  candidates (the baseline apart): its expected cycles to failure against the true chain's, and on 50 test
+  lives the coverage of the 97 % RUL intervals over (life, prediction time) pairs, the share of lives passing
+  alpha-lambda (alpha 0.2, beta 0.5, lambda 0.5), the prognostic horizon, the cumulative relative accuracy
+  and the RUL log score, for the particle filter, the exact filter and the true chain as the oracle;
 - the particle filter against the exact filter: total-variation distances of the DS posterior and of the RUL
   pmf, averaged over each life's cycles, at N = 100, 1000, 10000.
 The rho of every life is `rho_ramp` (1 healthy, 1.75 at failure). The filters take every cycle's AS; their
 prognoses are judged at every 5th cycle before the failure (the oracle's at every 25th). The sustained
 prognostic horizon is judged up to t_EoL - 1 / alpha, after which the alpha band is narrower than a cycle and
 no pmf over whole cycles can hold half its mass in it.
+
+Why the RUL log score chooses, not the AS log-likelihood: the AS likelihood is spent where AS is precise (the
+long healthy start), so its best HMM resolves the end of life coarsely, in a few states each left after a
+geometric time, and its remaining-life law late in life is several times wider than the truth's (the intervals
+then hold the true RUL nearly always). It cannot tell the sojourn shapes apart, which set that width; the log
+score of the RUL predictions, a proper scoring rule, sees it: it rewards calibrated and sharp RUL laws.
 """
 
 from __future__ import annotations
@@ -35,20 +43,21 @@ from cosim.degradation.synthetic_life import Life, rho_ramp, simulate_lives
 from cosim.prognostics.baum_welch import fit_hmm
 from cosim.prognostics.degradation_hmm import DegradationHmm
 from cosim.prognostics.exact_filter import ExactFilter
-from cosim.prognostics.metrics import (RulDistribution, alpha_lambda, cumulative_relative_accuracy, phm08_score,
-                                       prognostic_horizon)
+from cosim.prognostics.metrics import (RulDistribution, alpha_lambda, cumulative_relative_accuracy, log_score,
+                                       phm08_score, prognostic_horizon)
 from cosim.prognostics.particle_filter import ParticleFilter
 
 TRAINING, VALIDATION, TEST = 10, 10, 50
 #: the modes share two growth laws, by their stress exposure (`FaultGrowth.for_mode`): one mode judges each
 LAWS = {"armature-wear": "unbounded stress (armature-wear, armature-short, bearing)",
         "load-friction": "bounded and unbounded stress (shaft-crack, load-friction)"}
-#: (emission, states, max_jump, homogeneous): the candidates of the model selection
-#: (100 states only with max_jump 2: each fit takes a minute)
-CANDIDATES = tuple((e, k, b, False) for e, k, b in
+#: (emission, states, max_jump, homogeneous, substates): the candidates of the model selection, the last the
+#: homogeneous baseline (100 states, and 2 or 3 substates, only with 50 states and max_jump 2: each such fit
+#: takes 10 to 40 s)
+CANDIDATES = tuple((e, k, b, False, 1) for e, k, b in
                    [("gaussian", k, b) for k in (25, 50) for b in (1, 2, 3)]
                    + [("gaussian", 100, 2), ("categorical", 25, 2), ("categorical", 50, 2)]) \
-    + (("gaussian", 50, 2, True),)
+    + tuple(("gaussian", 50, 2, False, k) for k in (2, 3)) + (("gaussian", 50, 2, True, 1),)
 ALPHA, BETA, LAMBDA = 0.2, 0.5, 0.5
 #: prognoses are judged at every STRIDE-th cycle (the filters take every cycle's AS)
 STRIDE = 5
@@ -81,6 +90,7 @@ class LifeScore:
     horizon: float | None  # first time the alpha-beta criterion is met
     sustained_horizon: float | None  # ... and kept up to t_EoL - 1 / alpha
     cumulative_relative_accuracy: float
+    log_score: float  # mean log Pr(RUL = the true RUL) over this life's predictions
     phm08: float  # PHM08 score of the RUL mean at t_lambda (exponential in the error: its median is reported)
 
 
@@ -101,7 +111,7 @@ def score_life(life: Life, make_filter: Callable[[], ExactFilter | ParticleFilte
                      prognostic_horizon(times, rul, life.failure, ALPHA, BETA, sustained=False),
                      prognostic_horizon(times[judged], [r for r, j in zip(rul, judged) if j], life.failure,
                                         ALPHA, BETA, sustained=True),
-                     cumulative_relative_accuracy(times, rul, life.failure),
+                     cumulative_relative_accuracy(times, rul, life.failure), log_score(times, rul, life.failure),
                      phm08_score([prognoses[at_lambda].rul_mean], [truth[at_lambda]]))
 
 
@@ -121,26 +131,42 @@ def held_out_log_likelihood(hmm: DegradationHmm, lives: Sequence[Life]) -> float
     return sum(hmm.log_likelihood(life.adaptive_space) for life in lives) / sum(len(life.ds) for life in lives)
 
 
-def model_selection(mode: str, seed: int) -> list[dict]:
+def pooled(scores: Sequence[LifeScore], name: str) -> float:
+    """A per-life score over all (life, prediction time) pairs: the lives weighted by their predictions."""
+    return float(np.average([getattr(s, name) for s in scores], weights=[s.predictions for s in scores]))
+
+
+def model_selection(mode: str, seed: int,
+                    candidates: Sequence[tuple] = CANDIDATES) -> tuple[list[dict], DegradationHmm]:
+    """Every candidate learnt from the training lives and judged on the validation lives; the rows, and the
+    candidate (the baseline apart) whose exact filter's RUL predictions have the best log score."""
     lives = lives_of(mode, seed)
     training = [life.adaptive_space for life in lives["training"]]
-    rows = []
-    for emission, states, jump, homogeneous in CANDIDATES:
-        hmm = fit_hmm(training, states, emission, jump, homogeneous, seed=seed, mode=mode)
+    rows, hmms = [], []
+    for emission, states, jump, homogeneous, substates in candidates:
+        hmm = fit_hmm(training, states, emission, jump, homogeneous, seed=seed, mode=mode, substates=substates)
+        scores = [score_life(life, lambda: ExactFilter(hmm)) for life in lives["validation"]]
         rows.append({"seed": seed, "mode": mode, "emission": emission, "states": states, "max_jump": jump,
-                     "homogeneous": homogeneous,
+                     "homogeneous": homogeneous, "substates": substates,
                      "held_out_log_likelihood": held_out_log_likelihood(hmm, lives["validation"]),
+                     "rul_log_score": pooled(scores, "log_score"), "validation_coverage": pooled(scores, "coverage"),
                      "expected_life": hmm.expected_cycles_to_failure()})
-    return rows
+        hmms.append(hmm)
+    chosen = int(np.argmax([-np.inf if row["homogeneous"] else row["rul_log_score"] for row in rows]))
+    for index, row in enumerate(rows):
+        row["chosen"] = index == chosen
+    return rows, hmms[chosen]
 
 
-def judge_mode(mode: str, seed: int) -> tuple[dict, list[dict]]:
-    """The default HMM of one mode: its expected life against the truth, and every test life's scores."""
+def judge_mode(mode: str, seed: int, learnt: DegradationHmm) -> tuple[dict, list[dict]]:
+    """The chosen HMM of one mode: its expected life against the truth, and every test life's scores."""
     growth = FaultGrowth.for_mode(mode)
     lives = lives_of(mode, seed)
-    learnt = fit_hmm([life.adaptive_space for life in lives["training"]], seed=seed, mode=mode)
     oracle = true_hmm(growth, NoisyAdaptiveSpace(), rho_ramp(growth))
-    summary = {"seed": seed, "mode": mode, "true_life": oracle.expected_cycles_to_failure(),
+    structure = {name: learnt.metadata[key] for name, key in
+                 [("emission", "emission_model"), ("states", "levels"), ("max_jump", "max_jump"),
+                  ("substates", "substates")]}
+    summary = {"seed": seed, "mode": mode, **structure, "true_life": oracle.expected_cycles_to_failure(),
                "training_mean_life": float(np.mean([life.failure for life in lives["training"]])),
                "learnt_life": learnt.expected_cycles_to_failure()}
     filters = {"particle": (lambda: ParticleFilter(learnt, seed=seed), STRIDE),
@@ -179,33 +205,44 @@ def report(selection: pd.DataFrame, summaries: pd.DataFrame, scores: pd.DataFram
              + ".", "",
              f"Written by `python -m cosim.studies.synthetic_prognostics --seeds {seeds}`; every figure is the mean "
              f"± standard deviation over {seeds} seeds (lives drawn anew for each).", "",
-             "## Model selection (held-out log-likelihood per observation, 10 validation lives)", "",
-             "| mode | emission | states | max_jump | chain | held-out log-likelihood | expected life |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
-    keys = ["mode", "emission", "states", "max_jump", "homogeneous"]
+             "## Model selection (10 validation lives)", "",
+             "The AS log-likelihood is per observation; the RUL log score (mean log probability of the true RUL) "
+             "and the coverage of the 97 % interval are the exact filter's at every 5th cycle. Each seed's HMM is "
+             "the candidate with the best RUL log score (the homogeneous baseline apart).", "",
+             "| mode | emission | states | max_jump | substates | chain | held-out AS log-likelihood | "
+             "RUL log score | validation coverage | expected life | chosen |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    keys = ["mode", "emission", "states", "max_jump", "substates", "homogeneous"]
     for key, group in selection.groupby(keys, sort=False):
-        mode, emission, states, jump, homogeneous = key
-        lines.append(f"| {mode} | {emission} | {states} | {jump} | {'homogeneous' if homogeneous else 'free'} | "
-                     f"{spread(group.held_out_log_likelihood)} | {spread(group.expected_life)} |")
+        mode, emission, states, jump, substates, homogeneous = key
+        lines.append(f"| {mode} | {emission} | {states} | {jump} | {substates} | "
+                     f"{'homogeneous' if homogeneous else 'free'} | {spread(group.held_out_log_likelihood)} | "
+                     f"{spread(group.rul_log_score)} | {spread(100 * group.validation_coverage)} % | "
+                     f"{spread(group.expected_life)} | {int(group.chosen.sum())} of {len(group)} seeds |")
     lines += ["", "## Expected cycles to failure: learnt from 10 lives against the true chain", "",
-              "| mode | true chain | mean of the 10 training lives | learnt HMM | error of the HMM | within 10 % |",
-              "| --- | --- | --- | --- | --- | --- |"]
+              "| mode | chosen HMMs (emission, states, max_jump, substates: seeds) | true chain | "
+              "mean of the 10 training lives | learnt HMM | error of the HMM | within 10 % |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
     summaries = summaries.assign(error=(summaries.learnt_life - summaries.true_life) / summaries.true_life)
     for mode, group in summaries.groupby("mode", sort=False):
-        lines.append(f"| {mode} | {group.true_life.iloc[0]:.1f} | {spread(group.training_mean_life)} | "
+        chosen = group.groupby(["emission", "states", "max_jump", "substates"]).size()
+        structures = "; ".join(f"{e} {k} {b} {m}: {n}" for (e, k, b, m), n in chosen.items())
+        lines.append(f"| {mode} | {structures} | {group.true_life.iloc[0]:.1f} | {spread(group.training_mean_life)} | "
                      f"{spread(group.learnt_life)} | {spread(100 * group.error)} % | "
                      f"{int((group.error.abs() <= 0.10).sum())} of {len(group)} seeds |")
     lines += ["", "## 50 test lives per mode and seed (the paper: 97 % band, RUL within it at t = 1, 200, 400)", "",
-              "| mode | filter | coverage of the 97 % interval | lives passing alpha-lambda | "
+              "| mode | filter | coverage of the 97 % interval | seeds within 95-99 % | lives passing alpha-lambda | "
               "prognostic horizon (first) | sustained horizon | cumulative RA | median PHM08 score at t_lambda |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for (mode, name), group in scores.groupby(["mode", "filter"], sort=False):
         per_seed = group.groupby("seed").agg(
             coverage=("coverage", lambda c: np.average(c, weights=group.loc[c.index, "predictions"])),
             alpha=("alpha_lambda", "mean"), horizon=("horizon", "mean"),
             sustained=("sustained_horizon", lambda h: h.fillna(0).mean()),
             cra=("cumulative_relative_accuracy", "mean"), phm=("phm08", "median"))
-        lines.append(f"| {mode} | {name} | {spread(100 * per_seed.coverage)} % | {spread(100 * per_seed.alpha)} % | "
+        within = int(per_seed.coverage.between(0.95, 0.99).sum())
+        lines.append(f"| {mode} | {name} | {spread(100 * per_seed.coverage)} % | {within} of {len(per_seed)} | "
+                     f"{spread(100 * per_seed.alpha)} % | "
                      f"{spread(per_seed.horizon)} | {spread(per_seed.sustained)} | {spread(per_seed.cra)} | "
                      f"{spread(per_seed.phm)} |")
     lines += ["", "Coverage counts every (life, prediction time) pair; a horizon is in cycles (a life that never "
@@ -228,9 +265,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = range(1, args.seeds + 1)
     tables = {}
-    tables["model_selection"] = pd.DataFrame([row for seed in seeds for mode in LAWS
-                                              for row in model_selection(mode, seed)])
-    judged = [judge_mode(mode, seed) for seed in seeds for mode in LAWS]
+    selected = {(mode, seed): model_selection(mode, seed) for seed in seeds for mode in LAWS}
+    tables["model_selection"] = pd.DataFrame([row for rows, _ in selected.values() for row in rows])
+    judged = [judge_mode(mode, seed, hmm) for (mode, seed), (_, hmm) in selected.items()]
     tables["expected_life"] = pd.DataFrame([summary for summary, _ in judged])
     tables["test_lives"] = pd.DataFrame([row for _, rows in judged for row in rows])
     tables["filter_agreement"] = pd.DataFrame([row for seed in seeds for row in filter_agreement(seed)])
