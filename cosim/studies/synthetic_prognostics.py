@@ -1,7 +1,7 @@
 """The prognostics chain judged on synthetic lives (no co-simulation): the fault growth is the truth, the noisy
 AS its observation, and the HMM learnt from 10 lives is judged against what the simulator knows.
 
-    python -m cosim.studies.synthetic_prognostics --out results/prognostics [--seeds 3]
+    python -m cosim.studies.synthetic_prognostics --out results/prognostics [--seeds 3] [--workers 1]
 
 For each seed, from lives each drawn with its own generator (training, validation and test sets apart):
 - model selection: on 10 validation lives, the held-out log-likelihood of the AS (per observation) of the
@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -176,6 +177,12 @@ def judge_mode(mode: str, seed: int, learnt: DegradationHmm) -> tuple[dict, list
     return summary, rows
 
 
+def study_law(mode: str, seed: int) -> tuple[list[dict], dict, list[dict]]:
+    """One growth law and seed: the model selection's rows, the chosen HMM's summary and its test lives' rows."""
+    rows, chosen = model_selection(mode, seed)
+    return (rows, *judge_mode(mode, seed, chosen))
+
+
 def filter_agreement(seed: int, lives: int = 5) -> list[dict]:
     """PF against exact on the true 100-state chain of armature wear and on the learnt HMM of load friction."""
     rows = []
@@ -261,16 +268,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/prognostics"))
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes sharing the laws and seeds (each seeds its own lives: the same tables)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = range(1, args.seeds + 1)
-    tables = {}
-    selected = {(mode, seed): model_selection(mode, seed) for seed in seeds for mode in LAWS}
-    tables["model_selection"] = pd.DataFrame([row for rows, _ in selected.values() for row in rows])
-    judged = [judge_mode(mode, seed, hmm) for (mode, seed), (_, hmm) in selected.items()]
-    tables["expected_life"] = pd.DataFrame([summary for summary, _ in judged])
-    tables["test_lives"] = pd.DataFrame([row for _, rows in judged for row in rows])
-    tables["filter_agreement"] = pd.DataFrame([row for seed in seeds for row in filter_agreement(seed)])
+    laws, law_seeds = zip(*[(mode, seed) for seed in seeds for mode in LAWS])
+    with ProcessPoolExecutor(args.workers) as pool:
+        studied = list(pool.map(study_law, laws, law_seeds))
+        agreement = list(pool.map(filter_agreement, seeds))
+    tables = {"model_selection": pd.DataFrame([row for rows, _, _ in studied for row in rows]),
+              "expected_life": pd.DataFrame([summary for _, summary, _ in studied]),
+              "test_lives": pd.DataFrame([row for _, _, rows in studied for row in rows]),
+              "filter_agreement": pd.DataFrame([row for rows in agreement for row in rows])}
     for name, table in tables.items():
         table.to_csv(args.out / f"{name}.csv", index=False)
     text = report(tables["model_selection"], tables["expected_life"], tables["test_lives"],
