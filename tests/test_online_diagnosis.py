@@ -28,6 +28,17 @@ def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, sev
     assert summary.startswith(f"class {expected} ({mode} ") and 180 < named <= first
 
 
+@pytest.mark.parametrize("mode, severity", [("armature-wear", 0.2), ("load-friction", 0.3)])
+def test_a_mild_fault_resets_the_identification_within_two_drift_windows(tmp_path, mode, severity):
+    """A test-size run of the scenario, the fault at 45 s: the a-priori errors of a mild fault never rise
+    threefold, yet they correlate with the regressors, and the drift test resets the adaptation gain once,
+    within two of its 10-s windows (then the estimate learns the faulty plant as from the start)."""
+    scenario = load_scenario("fault-diagnosis", 75.0, [f'fault.mode="{mode}"', f"fault.severity={severity}",
+                                                       "fault.at=45.0"])
+    resets = run(scenario, tmp_path, progress=False).frame.set_index("time")["identification.resets"]
+    assert (resets.loc[:45] == 0).all() and (resets.loc[65:] == 1).all()
+
+
 GRIDS = {"198V": "198.0", "220V": "220.0", "231V": "231.0",
          "steps": "{ steps = [[0, 220], [200, 198], [330, 231], [460, 198], [590, 220]] }"}
 

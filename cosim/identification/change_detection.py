@@ -28,5 +28,11 @@ class ChangeDetector:
         self._quiet -= 1
         if self._quiet > 0 or self._fast <= self.ratio * self._slow:
             return False
-        self._slow, self._quiet = self._fast, self.long
+        self._slow = self._fast
+        self.restart()
         return True
+
+    def restart(self) -> None:
+        """Wait `long` samples before the next flag, as after any reset of the estimator: the errors of an
+        estimate restarting from a reset gain are large for a few samples."""
+        self._quiet = self.long

@@ -38,6 +38,7 @@ import numpy as np
 
 from cosim.identification.arx import ArxModel, ArxOrder, SAMPLE_TIME
 from cosim.identification.change_detection import ChangeDetector
+from cosim.identification.drift_detection import DriftDetector
 
 
 def _push(history: np.ndarray, value: float) -> None:
@@ -54,7 +55,8 @@ class RecursiveEstimator(ABC):
 
     def __init__(self, order: ArxOrder, lambda1: float = 1.0, lambda0: float = 1.0, f0: float = 1000.0,
                  dt: float = SAMPLE_TIME, hold_when_idle: bool = False, outlier: float | None = None,
-                 outlier_hold: int = 40, reset_on_change: float | None = None):
+                 outlier_hold: int = 40, reset_on_change: float | None = None,
+                 reset_on_drift: float | None = None, drift_window: int = 100):
         if not 0.0 < lambda1 <= 1.0 or not 0.0 < lambda0 <= 1.0:
             raise ValueError("forgetting factors lambda1 and lambda0 must lie in (0, 1]")
         if outlier is not None and not outlier > 0 or outlier_hold < 1:
@@ -69,6 +71,8 @@ class RecursiveEstimator(ABC):
         self.samples = 0
         self._since_outlier = 2 * self.outlier_hold  # samples since the last hold began
         self.change = None if reset_on_change is None else ChangeDetector(reset_on_change)
+        self.drift = None if reset_on_drift is None else \
+            DriftDetector(order.n_parameters, reset_on_drift, drift_window)
         self.resets = 0
 
     def _psi(self) -> np.ndarray:
@@ -99,9 +103,14 @@ class RecursiveEstimator(ABC):
             psi, y = self._psi(), float(y)
             error = y - self.theta @ psi  # a priori
             if not self._outlying(error, psi):
-                if self.change is not None and self.change(error):
+                changed = self.change is not None and self.change(error)
+                drifted = self.drift is not None and self.drift(error, psi)
+                if changed or drifted:
                     self.F = self.f0 * np.eye(self.order.n_parameters)  # the plant changed: learn it afresh
                     self.resets += 1
+                    for detector, flagged in ((self.change, changed), (self.drift, drifted)):
+                        if detector is not None and not flagged:  # one that flagged has restarted itself
+                            detector.restart()
                 self._adapt(psi, y)
                 self.lambda1 = self.lambda0 * self.lambda1 + 1.0 - self.lambda0
         self._remember(float(u), float(y))

@@ -63,6 +63,11 @@ class ArxIdentification(PythonSlave):
         Parameter("outlier_hold", "integer", 40, minimum=1, unit="samples", description="how long to hold"),
         Parameter("reset_on_change", "real", None, above=0,
                   description="reset the gain when the short-run error power exceeds the long-run one so many times"),
+        Parameter("reset_on_drift", "real", None, above=0,
+                  description="reset the gain when the CUSUM of the windows' fit test (N R^2 of the errors on the "
+                              "regressors, less 2 dim(theta)) exceeds this"),
+        Parameter("drift_window", "integer", 100, minimum=2, maximum=10 ** 6, unit="updates",
+                  description="updates per window of the drift test"),
         Parameter("decimation", "integer", 1, minimum=1, maximum=10 ** 6, unit="samples",
                   description="one update per so many samples (their means)"),
         Parameter("roots_every", "integer", 1, minimum=0, unit="updates",
@@ -77,12 +82,15 @@ class ArxIdentification(PythonSlave):
         na, nb = p.na, p.nb
         self.decimation, self.roots_every = p.decimation, p.roots_every
         self._block = [0.0, 0.0, 0]  # sums of input and output, samples taken
+        if p.drift_window <= na + nb:
+            raise self.fail("drift_window", f"must exceed the {na + nb} parameters of the model, not {p.drift_window}")
         try:
             self.order = ArxOrder(na, nb, p.d)
             self.estimator = ESTIMATORS[p.method](self.order, lambda1=p.lambda1, lambda0=p.lambda0, f0=p.f0,
                                                 dt=p.dt * self.decimation, hold_when_idle=p.hold_when_idle,
                                                 outlier=p.outlier, outlier_hold=p.outlier_hold,
-                                                reset_on_change=p.reset_on_change)
+                                                reset_on_change=p.reset_on_change, reset_on_drift=p.reset_on_drift,
+                                                drift_window=p.drift_window)
         except ValueError as error:
             raise CosimError(f"slave '{name}': {error}") from None
         if p.dead_zone is not None and p.dead_zone[0] > p.dead_zone[1]:
@@ -105,6 +113,8 @@ class ArxIdentification(PythonSlave):
             self.declare(output, Causality.OUTPUT, depends_on=["u", "y"])
         self._gain = self.declare("gain", Causality.OUTPUT, depends_on=["u", "y"],
                                   description="integrator gain: output per sample per unit of input")
+        self._resets = self.declare("resets", Causality.OUTPUT, depends_on=["u", "y"],
+                                    description="adaptation gain resets so far (changes of the plant detected)")
         for output, text in (("ncc", "max |RN(i)| of the method's test over the window"),
                              ("zc", "zero-crossing statistic (Eq. 10)"), ("bound", "2.17 / sqrt(N) (Eq. 11)"),
                              ("valid", "1 when both tests pass")):
@@ -155,6 +165,7 @@ class ArxIdentification(PythonSlave):
                 self.values[indices[1::2]] = np.angle(slots)
         gain = model.integrator_gain()
         self.values[self._gain] = gain if np.isfinite(gain) else 0.0  # no integrator (yet): no slope
+        self.values[self._resets] = self.estimator.resets
         samples = self.estimator.samples
         self._history[(samples - 1) % self.window] = u, y
         if samples % self.validate_every == 0 and samples >= self.window:
