@@ -23,6 +23,8 @@ IDENTIFICATION = (ROOT / "scenarios" / "identification.toml").read_text().replac
     (IDENTIFICATION.replace("v_max = 12.0", 'v_max = "abc"'), "slaves.dac.parameters.v_max: must be a number, not 'abc'"),
     (IDENTIFICATION.replace("validate_every = 10", "validate_every = 0"), "slaves.identification.parameters.validate_every: must be >= 1, not 0"),
     (IDENTIFICATION.replace("decimation = 20", "decimation = 0"), "slaves.identification.parameters.decimation: must be >= 1"),
+    (IDENTIFICATION.replace("window = 200", "window = 200, reset_on_drift = 20.0, drift_window = 6"),
+     "slaves.identification.parameters.drift_window: must exceed the 6 parameters of the model, not 6"),
     (IDENTIFICATION.replace('set = "plant.Bl"', 'set = "plant.va"'), "is driven by a connection"),
     (MULTISTEP.replace("lambda1 = 0.999", "lambda1 = 1.5"), "slaves.identification.parameters.lambda1: must be > 0, <= 1, not 1.5"),
     (MULTISTEP.replace("adapt_every = 2.0", "adapt_every = 2.0\nprediction_steps = []"), "slaves.flc.parameters.prediction_steps: must be an array of numbers"),

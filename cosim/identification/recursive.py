@@ -13,6 +13,10 @@ ch. 5; Landau & Karimi's toolbox `rls.m`, `vi_maux.m`, `oloe.m`, `xoloe.m`), wri
 with psi(t-1) = [-y(t-1) .. -y(t-na), u(t-d-1) .. u(t-d-nb)] the measured regressor. With `hold_when_idle`
 the adaptation pauses while the input part of the regressor is zero (a controller at rest in the dead zone):
 those samples hold no information on B, and forgetting would wind the gain up (conditional updating).
+When the plant changes, forgetting alone blends the old plant and the new one for as long as it remembers;
+with `reset_on_change` (ChangeDetector: the error power rises) and `reset_on_drift` (DriftDetector: the
+errors correlate with psi, a change too small for the power to show) F is reset to f0 I when either flags
+(covariance resetting), and both then restart.
 The methods differ in Phi and nu0:
 
 - RLS (Eq. 6-8): Phi = psi, nu0 = eps0.
