@@ -46,8 +46,10 @@ GRIDS = {"198V": "198.0", "220V": "220.0", "231V": "231.0",
 @pytest.mark.parametrize("grid", GRIDS.values(), ids=list(GRIDS))
 def test_a_healthy_plant_is_diagnosed_healthy_for_600_s_over_the_grid_range(tmp_path, grid):
     """No false alarm anywhere in the grid range the paper specifies (-10 % .. +5 %), nor through its steps:
-    the identification scales its output by the measured grid voltage."""
+    the identification scales its output by the measured grid voltage; nor does it ever reset its gain (no
+    change detected on the healthy plant)."""
     scenario = load_scenario("fault-diagnosis", 720.0, ["fault.severity=0.0", f"source.signals.v_grid={grid}"])
     frame = run(scenario, tmp_path, progress=False).frame.set_index("time")
     assert (frame["fault.class"] == 1).all()
     assert (frame["diagnosis.class"].loc[120:] == 1).all()  # 600 s from the first diagnosis on
+    assert (frame["identification.resets"] == 0).all()
