@@ -28,6 +28,17 @@ def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, sev
     assert summary.startswith(f"class {expected} ({mode} ") and 180 < named <= first
 
 
+@pytest.mark.parametrize("mode, severity", [("armature-wear", 0.2), ("load-friction", 0.3)])
+def test_a_mild_fault_resets_the_identification_within_two_drift_windows(tmp_path, mode, severity):
+    """A test-size run of the scenario, the fault at 45 s: the a-priori errors of a mild fault never rise
+    threefold, yet they correlate with the regressors, and the drift test resets the adaptation gain once,
+    within two of its 10-s windows (then the estimate learns the faulty plant as from the start)."""
+    scenario = load_scenario("fault-diagnosis", 75.0, [f'fault.mode="{mode}"', f"fault.severity={severity}",
+                                                       "fault.at=45.0"])
+    resets = run(scenario, tmp_path, progress=False).frame.set_index("time")["identification.resets"]
+    assert (resets.loc[:45] == 0).all() and (resets.loc[65:] == 1).all()
+
+
 GRIDS = {"198V": "198.0", "220V": "220.0", "231V": "231.0",
          "steps": "{ steps = [[0, 220], [200, 198], [330, 231], [460, 198], [590, 220]] }"}
 
@@ -35,8 +46,10 @@ GRIDS = {"198V": "198.0", "220V": "220.0", "231V": "231.0",
 @pytest.mark.parametrize("grid", GRIDS.values(), ids=list(GRIDS))
 def test_a_healthy_plant_is_diagnosed_healthy_for_600_s_over_the_grid_range(tmp_path, grid):
     """No false alarm anywhere in the grid range the paper specifies (-10 % .. +5 %), nor through its steps:
-    the identification scales its output by the measured grid voltage."""
+    the identification scales its output by the measured grid voltage; nor does it ever reset its gain (no
+    change detected on the healthy plant)."""
     scenario = load_scenario("fault-diagnosis", 720.0, ["fault.severity=0.0", f"source.signals.v_grid={grid}"])
     frame = run(scenario, tmp_path, progress=False).frame.set_index("time")
     assert (frame["fault.class"] == 1).all()
     assert (frame["diagnosis.class"].loc[120:] == 1).all()  # 600 s from the first diagnosis on
+    assert (frame["identification.resets"] == 0).all()
