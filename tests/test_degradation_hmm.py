@@ -17,7 +17,8 @@ from cosim.prognostics.degradation_hmm import DegradationHmm
 from cosim.prognostics.exact_filter import ExactFilter
 from cosim.prognostics.hmm_file import load_hmm, save_hmm
 from cosim.prognostics.particle_filter import ParticleFilter
-from cosim.studies.synthetic_prognostics import held_out_log_likelihood, lives_of, model_selection, score_life, true_hmm
+from cosim.studies.synthetic_prognostics import (held_out_log_likelihood, lives_of, main, model_selection, score_life,
+                                              true_hmm)
 
 MODE, SEED = "armature-wear", 1
 
@@ -259,3 +260,11 @@ def test_a_tiny_hmm_file_round_trips_and_names_each_refusal(tmp_path):
     path.write_text("[]")
     with pytest.raises(CosimError, match="not a degradation HMM file"):
         load_hmm(path)
+
+
+@pytest.mark.parametrize("option", ["--seeds", "--workers"])
+def test_the_study_refuses_no_seeds_or_no_workers_in_one_line(capsys, option):
+    """Zero seeds or workers is an input mistake, exit 2 before any life is drawn (it was a traceback)."""
+    with pytest.raises(SystemExit) as stopped:
+        main([option, "0"])
+    assert stopped.value.code == 2 and "must be a whole number of at least 1, not '0'" in capsys.readouterr().err

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -264,18 +265,30 @@ def report(selection: pd.DataFrame, summaries: pd.DataFrame, scores: pd.DataFram
     return "\n".join(lines) + "\n"
 
 
+def _positive(text: str) -> int:
+    """An argparse type: a whole number of at least 1 (a pool of 0 workers or 0 seeds would fail later)."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number of at least 1, not {text!r}")
+    return int(text)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("out/prognostics"))
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--workers", type=int, default=1,
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
+    parser.add_argument("--out", type=Path, default=Path("out/prognostics"),
+                        help="folder of the tables and the report (default: out/prognostics)")
+    parser.add_argument("--seeds", type=_positive, default=3,
+                        help="seeds 1..N, each drawing every life anew; figures are mean and sd over them")
+    parser.add_argument("--workers", type=_positive, default=1,
                         help="processes sharing the laws and seeds (each seeds its own lives: the same tables)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = range(1, args.seeds + 1)
     laws, law_seeds = zip(*[(mode, seed) for seed in seeds for mode in LAWS])
     with ProcessPoolExecutor(args.workers) as pool:
-        studied = list(pool.map(study_law, laws, law_seeds))
+        studied = []
+        for done, result in enumerate(pool.map(study_law, laws, law_seeds), 1):  # in order: progress per law
+            studied.append(result)
+            print(f"{laws[done - 1]}, seed {law_seeds[done - 1]}: studied ({done} of {len(laws)})", file=sys.stderr)
         agreement = list(pool.map(filter_agreement, seeds))
     tables = {"model_selection": pd.DataFrame([row for rows, _, _ in studied for row in rows]),
               "expected_life": pd.DataFrame([summary for _, summary, _ in studied]),
