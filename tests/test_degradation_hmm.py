@@ -110,7 +110,9 @@ def scores_by_mode(learnt_by_mode):
 
 @pytest.mark.parametrize("mode", [MODE, "load-friction"])
 def test_the_97_percent_intervals_cover_95_to_99_percent_of_50_held_out_lives(scores_by_mode, mode):
-    """The issue's acceptance, over the (life, prediction time) pairs."""
+    """The issue's acceptance, over the (life, prediction time) pairs, for one seed and the choice between the
+    two sojourn shapes (the study chooses among all its candidates, over 5 seeds: 97.0 +- 1.7 % and
+    94.9 +- 0.5 %, results/prognostics)."""
     scores = scores_by_mode[mode]
     coverage = np.average([s.coverage for s in scores], weights=[s.predictions for s in scores])
     assert 0.95 <= coverage <= 0.99, coverage
@@ -120,7 +122,7 @@ def test_the_97_percent_intervals_cover_95_to_99_percent_of_50_held_out_lives(sc
     MODE,
     pytest.param("load-friction", marks=pytest.mark.xfail(strict=True, reason=(
         "not met: with the bounded stress's memory the remaining life at half-life is too uncertain for "
-        "+-20 %: 48 % of the lives pass here, 44 +- 12 % over 5 seeds, and the true chain passes for 9 %")))])
+        "+-20 %: 48 % of the lives pass here, 41 +- 11 % over 5 seeds, and the true chain passes for 9 %")))])
 def test_alpha_lambda_passes_for_most_of_50_held_out_lives(scores_by_mode, mode):
     """The issue's acceptance: alpha 0.2, beta 0.5, lambda 0.5."""
     assert np.mean([s.alpha_lambda for s in scores_by_mode[mode]]) > 0.5
