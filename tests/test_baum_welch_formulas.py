@@ -293,20 +293,21 @@ def test_of_equally_good_restarts_the_first_is_kept():
 
 
 def test_the_defaults_are_the_model_selections_choice():
-    """results/prognostics/model_selection.csv: by the mean held-out log-likelihood over its seeds, 50 gaussian
-    states with jumps of up to 2 and a free chain win for both growth laws; two restarts are the two fixed starts
+    """results/prognostics/model_selection.csv: by the mean held-out log-likelihood over its seeds, each candidate
+    apart (Erlang sojourns too), 50 gaussian states with jumps of up to 2, a free chain and one substate (geometric
+    sojourns) win for both growth laws; two restarts are the two fixed starts
     (by AS level, by time), 200 EM iterations at most with a tolerance of 1 in log-likelihood."""
     import inspect
 
     import pandas as pd
 
     selection = pd.read_csv(Path(__file__).resolve().parents[1] / "results" / "prognostics" / "model_selection.csv")
-    keys = ["emission", "states", "max_jump", "homogeneous"]
+    keys = ["emission", "states", "max_jump", "homogeneous", "substates"]
     means = selection.groupby(["mode", *keys]).held_out_log_likelihood.mean().reset_index()
     defaults = {name: p.default for name, p in inspect.signature(fit_hmm).parameters.items()}
     for mode, rows in means.groupby("mode"):
         assert rows.loc[rows.held_out_log_likelihood.idxmax(), keys].tolist() == [defaults[k] for k in keys], mode
-    assert (defaults["restarts"], defaults["n_iter"], defaults["tol"], defaults["substates"]) == (2, 200, 1.0, 1)
+    assert (defaults["restarts"], defaults["n_iter"], defaults["tol"]) == (2, 200, 1.0)
 
 
 def test_learning_keeps_the_band_the_ties_and_the_failure():
