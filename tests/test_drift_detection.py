@@ -33,6 +33,50 @@ def test_the_statistic_is_n_times_the_uncentred_r_squared_of_the_errors_regresse
     windows(detector, errors, psis)
     fitted = psis @ np.linalg.lstsq(psis, errors, rcond=None)[0]
     assert detector.statistic == pytest.approx(50 * (fitted @ fitted) / (errors @ errors), rel=1e-9)
+    quiet = DriftDetector(PARAMETERS, threshold=1e9, window=50)
+    windows(quiet, 1e-3 * errors, psis)  # an error power below 1: the statistic is free of the noise level
+    assert quiet.statistic == pytest.approx(detector.statistic, rel=1e-9)
+
+
+def test_each_window_is_regressed_on_its_own_samples_only():
+    rng = np.random.default_rng(4)
+    psis = rng.standard_normal((100, PARAMETERS)) + 3.0
+    errors = np.concatenate([5.0 * psis[:50, 0], psis[50:] @ [0.0, 0.2, 0.0, 0.1] + rng.standard_normal(50)])
+    detector = DriftDetector(PARAMETERS, threshold=1e9, window=50)
+    windows(detector, errors, psis)
+    second, tail = errors[50:], psis[50:]
+    fitted = tail @ np.linalg.lstsq(tail, second, rcond=None)[0]
+    assert detector.statistic == pytest.approx(50 * (fitted @ fitted) / (second @ second), rel=1e-9)
+
+
+def test_a_window_without_error_power_gives_a_statistic_of_zero():
+    """An estimate that fits the samples exactly (errors all zero): N R^2 is 0/0, taken as 0 (no drift seen);
+    before its first window a detector reports 0 too."""
+    detector = DriftDetector(PARAMETERS, threshold=1.0, window=10)
+    assert (detector.statistic, detector.sum) == (0.0, 0.0)
+    psis = np.random.default_rng(5).standard_normal((30, PARAMETERS))
+    assert windows(detector, np.zeros(30), psis) == [(0.0, 0.0, False)] * 3
+
+
+def test_a_sum_equal_to_the_threshold_does_not_flag():
+    """The CUSUM flags when S exceeds the threshold; S exactly at it (taken from a first detector on the same
+    samples) is no change yet."""
+    rng = np.random.default_rng(6)
+    psis = rng.standard_normal((300, PARAMETERS))
+    errors = rng.standard_normal(300) + psis @ [0.8, 0.0, 0.0, 0.0]
+    reached = windows(DriftDetector(PARAMETERS, threshold=1e9, window=100), errors, psis)[-1][1]
+    assert reached > 0
+    assert not any(flag for _, _, flag in windows(DriftDetector(PARAMETERS, reached, window=100), errors, psis))
+    assert windows(DriftDetector(PARAMETERS, 0.999999 * reached, window=100), errors, psis)[-1][2]
+
+
+def test_the_estimator_passes_its_drift_window_and_the_defaults_are_the_slaves():
+    from cosim.slaves.identification import ArxIdentification
+
+    declared = next(p.default for p in ArxIdentification.PARAMETERS if p.name == "drift_window")
+    assert DriftDetector(PARAMETERS, 1.0).window == RLS(ORDER, reset_on_drift=1.0).drift.window == declared == 100
+    assert RLS(ORDER, reset_on_drift=1.0, drift_window=50).drift.window == 50
+    assert RLS(ORDER).drift is None
 
 
 def test_errors_uncorrelated_with_the_regressors_give_a_chi_square_statistic_of_n_degrees():
