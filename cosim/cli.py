@@ -286,7 +286,9 @@ def _diagnose(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     campaigns = {k: tuple(v) for k, v in (("train_campaigns", args.train), ("test_campaigns", args.test)) if v}
-    study = diagnose(args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
+    setting = "closed-loop" if args.closed_loop else "open-loop"
+    out = args.out or Path("out") / ("diagnosis-closed-loop" if args.closed_loop else "diagnosis")
+    study = diagnose(out, setting, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
                      from_tables=args.from_tables, **campaigns)
     chosen = study.chosen
     accuracies = ", ".join(f"{name} {100 * e.accuracy:.2f} %" for name, e in chosen.evaluations.items())
@@ -490,14 +492,20 @@ def parser() -> argparse.ArgumentParser:
                     "fault data (every class of Table 5 at severities within its band), scan the forest's tree "
                     "count by cross-validation on the training set, repeat it over forest seeds, judge it on "
                     "each test campaign and write the model, the confusion matrices (CSV, PNG, markdown), the "
-                    "accuracy per condition and seed and the tree scan into DIR.")
+                    "accuracy per condition and seed and the tree scan into DIR. The fault data is open loop "
+                    "(a PRBS drives the plant) unless --closed-loop says otherwise.")
+    diagnose.add_argument("--closed-loop", action="store_true",
+                          help="learn from the closed loop instead: the lifetime's operating cycle under the "
+                               "adaptive FLC and its own identified model, without excitation (default campaigns "
+                               "scenarios/campaigns/diagnosis-*-closed-loop.toml, default DIR "
+                               "./out/diagnosis-closed-loop); the model the lifetime scenario diagnoses with")
     diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN", action="append",
                           help="a training campaign, repeatable (default: scenarios/campaigns/diagnosis-train.toml "
                                "and diagnosis-train-envelope.toml)")
     diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN", action="append",
                           help="a test campaign, repeatable, the nominal first (default: "
                                "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-*.toml)")
-    diagnose.add_argument("--out", type=Path, default=Path("out") / "diagnosis", metavar="DIR",
+    diagnose.add_argument("--out", type=Path, metavar="DIR",
                           help="where to write results (default: ./out/diagnosis)")
     diagnose.add_argument("--from-tables", action="store_true",
                           help="train from the campaign tables already in DIR instead of running the campaigns")

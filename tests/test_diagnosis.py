@@ -228,3 +228,12 @@ def test_a_model_file_names_what_is_wrong_with_it(tmp_path):
     side.write_text("{}")
     with pytest.raises(CosimError, match=r"^cannot read the diagnosis model's side file .*m\.json: 'features'$"):
         load_model(path)
+
+
+def test_a_setting_is_open_or_closed_loop_and_reads_its_identifications_orders(tmp_path):
+    from cosim.studies.diagnosis import SETTINGS, diagnose
+
+    with pytest.raises(CosimError, match="^a diagnosis setting is one of open-loop, closed-loop, not 'closed'$"):
+        diagnose(tmp_path, "closed")
+    assert (SETTINGS["open-loop"].na, SETTINGS["closed-loop"].na) == (4, 3)
+    assert all(path.is_file() for setting in SETTINGS.values() for path in setting.training + setting.tests)

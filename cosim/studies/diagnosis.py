@@ -37,13 +37,43 @@ from cosim.errors import CosimError  # noqa: E402
 from cosim.faults.fmea import CLASSES  # noqa: E402
 
 CAMPAIGNS = Path(__file__).resolve().parents[2] / "scenarios" / "campaigns"
-TRAINING = (CAMPAIGNS / "diagnosis-train.toml", CAMPAIGNS / "diagnosis-train-envelope.toml")
-TESTS = tuple(CAMPAIGNS / f"diagnosis-test{c}.toml" for c in ("", "-low-grid", "-high-grid", "-noisy-adc",
-                                                              "-band-low", "-band-high"))
 CONDITIONS = {"nominal": "220 V, 0.02 V ADC noise, severities 0.1-0.9 of the band",
               "low-grid": "grid 198 V (-10 %)", "high-grid": "grid 231 V (+5 %)",
               "noisy-adc": "ADC noise 0.04 V (2 LSB)", "band-low": "severities 0-0.1 of the band",
-              "band-high": "severities 0.9-1.0 of the band"}
+              "band-high": "severities 0.9-1.0 of the band",
+              "closed-loop": "the lifetime's cycle under the adaptive FLC, 220 / 198 V, severities 0.1-0.9"}
+
+
+@dataclass(frozen=True)
+class Setting:
+    """Where a diagnosis learns and is judged: its campaigns, the orders of the identified model it reads,
+    and how the data is made (for the report)."""
+
+    training: tuple[Path, ...]
+    tests: tuple[Path, ...]  # the nominal condition first
+    na: int
+    nb: int
+    command: str
+    data: str
+
+
+SETTINGS = {
+    "open-loop": Setting(
+        (CAMPAIGNS / "diagnosis-train.toml", CAMPAIGNS / "diagnosis-train-envelope.toml"),
+        tuple(CAMPAIGNS / f"diagnosis-test{c}.toml" for c in ("", "-low-grid", "-high-grid", "-noisy-adc",
+                                                              "-band-low", "-band-high")),
+        4, 4, "cosim diagnose", "the plant driven open loop by a PRBS (`scenarios/fault-data.toml`), its 4th-order model identified "
+              "online; training: nominal conditions and the operating envelope "
+              "(`scenarios/campaigns/diagnosis-train*.toml`); test: one campaign of other plants per operating "
+              "condition (`diagnosis-test*.toml`). The identification scales its output to the 220 V grid by the "
+              "measured grid voltage."),
+    "closed-loop": Setting(
+        (CAMPAIGNS / "diagnosis-train-closed-loop.toml",), (CAMPAIGNS / "diagnosis-test-closed-loop.toml",),
+        3, 3, "cosim diagnose --closed-loop", "the lifetime study's operating cycle under the adaptive FLC, no excitation added "
+              "(`scenarios/closed-loop-fault-data.toml`), the FLC's own 3rd-order model identified online as in "
+              "`lifetime.toml`; training: `scenarios/campaigns/diagnosis-train-closed-loop.toml` (severities over "
+              "the whole band); test: other plants (`diagnosis-test-closed-loop.toml`)."),
+}
 FOREST_SEEDS = 10
 PAPER = "98.06 % with 20 trees"
 LABEL = "fault.class"  # the fault injector's true class, recorded with the features
@@ -89,6 +119,7 @@ class DiagnosisStudy:
     train_samples: int
     train_points: int
     test_points: dict[str, int]
+    setting: Setting
     files: list[Path] = field(default_factory=list)
 
 
@@ -129,21 +160,21 @@ def _over_seeds(chosen: Candidate, train: pd.DataFrame, tests: dict[str, pd.Data
     return pd.DataFrame(rows)
 
 
-def train_and_judge(train: pd.DataFrame, tests: dict[str, pd.DataFrame], out_dir: str | Path, na: int = 4,
-                    nb: int = 4, tree_counts: tuple[int, ...] = TREE_COUNTS,
+def train_and_judge(train: pd.DataFrame, tests: dict[str, pd.DataFrame], out_dir: str | Path,
+                    setting: Setting = SETTINGS["open-loop"], tree_counts: tuple[int, ...] = TREE_COUNTS,
                     forest_seeds: int = FOREST_SEEDS) -> DiagnosisStudy:
     """Per feature representation and rotation: scan tree counts, train, judge on each test table (by
     condition name, the nominal first); repeat the preferred one over `forest_seeds` seeds; save seed 0's
     model, the one the training set's cross-validation prefers, and write the report into `out_dir`."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    candidates = [_candidate(train, tests, FeatureDefinition(na, nb, representation), rotation, 0, tree_counts)
-                  for representation in REPRESENTATIONS for rotation in ROTATIONS]
+    candidates = [_candidate(train, tests, FeatureDefinition(setting.na, setting.nb, representation), rotation, 0,
+                             tree_counts) for representation in REPRESENTATIONS for rotation in ROTATIONS]
     chosen = max(candidates, key=lambda c: c.cross_validated)  # the first among equals
     seeds = _over_seeds(chosen, train, tests, forest_seeds, tree_counts)
     _, y_train, groups = _samples(train, chosen.definition, "training")
     test_points = {name: len(set(_samples(test, chosen.definition, name)[2])) for name, test in tests.items()}
-    study = DiagnosisStudy(candidates, chosen, seeds, len(y_train), len(set(groups)), test_points)
+    study = DiagnosisStudy(candidates, chosen, seeds, len(y_train), len(set(groups)), test_points, setting)
     study.files += save_model(out_dir / "model.joblib", chosen.model, chosen.definition,
                               {"rotation": chosen.rotation, "train_samples": len(y_train),
                                "test_accuracy": {n: e.accuracy for n, e in chosen.evaluations.items()}})
@@ -167,17 +198,22 @@ def _table(campaign: Path, out_dir: Path, from_tables: bool, workers, scheduler,
     return result.table
 
 
-def diagnose(out_dir: str | Path, train_campaigns: tuple[Path, ...] = TRAINING,
-             test_campaigns: tuple[Path, ...] = TESTS, workers: int | None = None, scheduler=None,
+def diagnose(out_dir: str | Path, setting: str = "open-loop", train_campaigns: tuple[Path, ...] | None = None,
+             test_campaigns: tuple[Path, ...] | None = None, workers: int | None = None, scheduler=None,
              progress: bool = True, from_tables: bool = False) -> DiagnosisStudy:
-    """Run (or resume) the campaigns into `out_dir`/<campaign name less diagnosis->, or with `from_tables`
-    read the tables they wrote, then train on the training campaigns and judge on each test campaign."""
+    """Run (or resume) the setting's campaigns (or the ones given) into `out_dir`/<campaign name less
+    diagnosis->, or with `from_tables` read the tables they wrote, then train on the training campaigns and
+    judge on each test campaign."""
+    if setting not in SETTINGS:
+        raise CosimError(f"a diagnosis setting is one of {', '.join(SETTINGS)}, not '{setting}'")
+    chosen = SETTINGS[setting]
+    train_campaigns, test_campaigns = train_campaigns or chosen.training, test_campaigns or chosen.tests
     out_dir = Path(out_dir)
     train = pd.concat([_table(Path(c), out_dir, from_tables, workers, scheduler, progress).assign(
         **{SOURCE: folder_of(Path(c))}) for c in train_campaigns], ignore_index=True)
     tests = {condition_of(Path(c)): _table(Path(c), out_dir, from_tables, workers, scheduler, progress)
              for c in test_campaigns}
-    return train_and_judge(train, tests, out_dir)
+    return train_and_judge(train, tests, out_dir, chosen)
 
 
 def _write_report(study: DiagnosisStudy, out_dir: Path) -> list[Path]:
@@ -249,11 +285,8 @@ def _markdown(study: DiagnosisStudy) -> str:
     conditions = _conditions(study)
     trees = study.seeds["trees"]
     lines = ["# Diagnosis: random forest on pole-zero patterns", "",
-             "Written by `cosim diagnose`. Training: "
-             f"{study.train_samples} samples from {study.train_points} co-simulations (nominal conditions and "
-             "the operating envelope: `scenarios/campaigns/diagnosis-train*.toml`); test: one campaign of other "
-             "plants per operating condition (`diagnosis-test*.toml`). The identification scales its output to "
-             "the 220 V grid by the measured grid voltage.", "",
+             f"Written by `{study.setting.command}`. {study.train_samples} training samples from "
+             f"{study.train_points} co-simulations of {study.setting.data}", "",
              f"The saved model: {chosen.scan.best} trees, features `{chosen.definition.representation}`, rotation "
              f"`{chosen.rotation}` (fingerprint {chosen.definition.fingerprint}), taking "
              + ", ".join(f"`{n}`" for n in chosen.definition.names) + f". The paper: {PAPER}.", "",
