@@ -8,7 +8,7 @@ import pytest
 from conftest import PLANT_FMU
 from cosim.errors import CosimError
 from cosim.faults.fmea import CLASSES, FAIL_BAND_END, FAULT_PARAMETERS, HEALTHY, MODES, classify, mode_named, \
-    mode_of_class
+    mode_number, mode_numbered, mode_of_class
 from cosim.scenario import load_scenario
 from cosim.simulation import run
 from cosim.slaves.fault_injection import FaultInjection
@@ -183,3 +183,12 @@ def test_unknown_modes_and_classes_are_named_with_the_valid_ones():
                                          r"51, 52, 61, 62\)$"):
         mode_of_class(23)
     assert [mode_of_class(c).name for c in CLASSES[1:]] == [m.name for m in MODES for _ in (0, 1)]
+
+
+def test_a_modes_number_is_its_place_in_table_2_from_one():
+    assert [mode_number(m.name) for m in MODES] == [1, 2, 3, 4, 5]
+    assert mode_number("armature-wear") == 1 and mode_number("load-friction") == 5
+    assert all(mode_numbered(mode_number(m.name)) is m for m in MODES)
+    for number in (0, len(MODES) + 1):
+        with pytest.raises(ValueError, match=f"^no failure mode numbered {number} .*numbered 1 to 5"):
+            mode_numbered(number)

@@ -238,3 +238,22 @@ def test_the_first_passage_guards_at_their_boundaries():
     growing = np.array([[1.2, -0.2], [0.0, 1.0]])  # not a chain: (I - Q) t = 1 solves to t = -5
     with pytest.raises(ValueError, match="^some state never reaches failure: the expected life is infinite$"):
         expected_cycles_to_failure(growing, np.array([False, True]))
+
+
+def test_a_mode_switch_starts_that_modes_filter_on_every_as_seen_so_far(oracle):
+    from cosim.prognostics.mode_switching import ModeSwitchingFilter
+
+    other = true_hmm(FaultGrowth.for_mode("load-friction"), NoisyAdaptiveSpace(),
+                     rho_ramp(FaultGrowth.for_mode("load-friction")))
+    hmms, made = {"armature-wear": oracle, "load-friction": other}, []
+    switching = ModeSwitchingFilter(lambda mode: made.append(mode) or ExactFilter(hmms[mode]))
+    observed = [100, 95, 95, 90, 90, 85]
+    modes = [None, "armature-wear", "armature-wear", "load-friction", "load-friction", "armature-wear"]
+    prognoses = [switching.update(value, mode) for value, mode in zip(observed, modes)]
+    assert prognoses[0] is None and switching.history == observed
+    assert made == ["armature-wear", "load-friction", "armature-wear"]  # a new filter at each change only
+    for k in range(1, len(observed)):  # each as if that mode's filter had seen every AS from the first
+        reference = ExactFilter(hmms[modes[k]])
+        for value in observed[:k + 1]:
+            expected = reference.update(value)
+        assert prognoses[k].cycle == k and np.array_equal(prognoses[k].state_posterior, expected.state_posterior)

@@ -94,6 +94,18 @@ def mode_named(name: str) -> FailureMode:
     raise ValueError(f"no failure mode '{name}' (the modes are {', '.join(m.name for m in MODES)})")
 
 
+def mode_number(name: str) -> int:
+    """A mode's number as slaves output it: 1 + its index in Table 2's order (0 stands for none)."""
+    return 1 + MODES.index(mode_named(name))
+
+
+def mode_numbered(number: int) -> FailureMode:
+    """The mode of a number `mode_number` gave."""
+    if not 1 <= number <= len(MODES):
+        raise ValueError(f"no failure mode numbered {number} (the modes are numbered 1 to {len(MODES)})")
+    return MODES[number - 1]
+
+
 def mode_of_class(class_id: int) -> FailureMode | None:
     """The failure mode a class belongs to; None for the healthy class."""
     if class_id == HEALTHY_CLASS:

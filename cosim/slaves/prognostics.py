@@ -18,9 +18,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.errors import SimulationError
-from cosim.faults.fmea import MODES, mode_of_class
+from cosim.faults.fmea import MODES, mode_number, mode_of_class
 from cosim.prognostics.exact_filter import ExactFilter
 from cosim.prognostics.hmm_file import load_hmm
+from cosim.prognostics.mode_switching import ModeSwitchingFilter
 from cosim.prognostics.particle_filter import ParticleFilter
 from cosim.slaves.base import Causality
 from cosim.slaves.parameters import Parameter
@@ -67,8 +68,7 @@ class Prognostics(PythonSlave):
     def setup(self, start_time: float, stop_time: float, start_values: dict[str, float]) -> None:
         super().setup(start_time, stop_time, start_values)
         self._cycle_end = start_time + self.cycle
-        self._history: list[float] = []
-        self._mode, self._filter = None, None
+        self._filter = ModeSwitchingFilter(self._new_filter)
 
     def _hmm(self, mode: str):
         """The learnt HMM of `mode`, read once; None when the folder has none for it."""
@@ -85,8 +85,8 @@ class Prognostics(PythonSlave):
             diagnosed = None
         if diagnosed is not None and self._hmm(diagnosed.name) is not None:
             return diagnosed.name
-        if self._mode is not None:
-            return self._mode
+        if self._filter.mode is not None:
+            return self._filter.mode
         return self.fallback if self.fallback is not None and self._hmm(self.fallback) is not None else None
 
     def _new_filter(self, mode: str):
@@ -97,26 +97,20 @@ class Prognostics(PythonSlave):
         if time + step < self._cycle_end - 1e-9 * self.cycle:
             return
         self._cycle_end += self.cycle
-        self._history.append(float(self.values[self._as]))
         mode = self._predicted_mode()
-        if mode is None:
-            return
-        if mode != self._mode:  # a new diagnosis: its filter takes the AS seen so far
-            self._mode, self._filter = mode, self._new_filter(mode)
-            for value in self._history[:-1]:
-                self._filter.update(value)
         try:
-            prognosis = self._filter.update(self._history[-1])
+            prognosis = self._filter.update(float(self.values[self._as]), mode)
         except ValueError as error:  # an AS the learnt HMM holds impossible
             raise SimulationError(f"slave '{self.name}': the {mode} HMM cannot follow this life at cycle "
-                                  f"{len(self._history)}: {error}") from None
-        self.values[self._outputs] = [prognosis.rul_mean, prognosis.rul_median, prognosis.rul_lower,
-                                      prognosis.rul_upper, prognosis.p_fail_within(self.horizon),
-                                      1 + [m.name for m in MODES].index(mode)]
+                                  f"{len(self._filter.history)}: {error}") from None
+        if prognosis is not None:
+            self.values[self._outputs] = [prognosis.rul_mean, prognosis.rul_median, prognosis.rul_lower,
+                                          prognosis.rul_upper, prognosis.p_fail_within(self.horizon),
+                                          mode_number(mode)]
 
     def summary(self) -> str | None:
-        if self._mode is None:
-            return f"no prediction in {len(self._history)} cycles (no learnt HMM for the diagnosed class)"
+        if self._filter.mode is None:
+            return f"no prediction in {len(self._filter.history)} cycles (no learnt HMM for the diagnosed class)"
         mean, _, lower, upper, p_fail = (float(v) for v in self.values[self._outputs[:5]])
-        return (f"after {len(self._history)} cycles ({self._mode}): RUL {mean:.0f} cycles, 97 % band "
+        return (f"after {len(self._filter.history)} cycles ({self._filter.mode}): RUL {mean:.0f} cycles, 97 % band "
                 f"{lower:.0f}-{upper:.0f}; P(failure within {self.horizon} cycles) {p_fail:.2f}")
