@@ -501,12 +501,15 @@ def parser() -> argparse.ArgumentParser:
                                "./out/diagnosis-closed-loop); the model the lifetime scenario diagnoses with")
     diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN", action="append",
                           help="a training campaign, repeatable (default: scenarios/campaigns/diagnosis-train.toml "
-                               "and diagnosis-train-envelope.toml)")
+                               "and diagnosis-train-envelope.toml; with --closed-loop "
+                               "diagnosis-train-closed-loop.toml)")
     diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN", action="append",
                           help="a test campaign, repeatable, the nominal first (default: "
-                               "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-*.toml)")
+                               "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-*.toml; with "
+                               "--closed-loop diagnosis-test-closed-loop.toml)")
     diagnose.add_argument("--out", type=Path, metavar="DIR",
-                          help="where to write results (default: ./out/diagnosis)")
+                          help="where to write results (default: ./out/diagnosis, with --closed-loop "
+                               "./out/diagnosis-closed-loop)")
     diagnose.add_argument("--from-tables", action="store_true",
                           help="train from the campaign tables already in DIR instead of running the campaigns")
     _executor_arguments(diagnose)

@@ -230,6 +230,31 @@ def test_a_model_file_names_what_is_wrong_with_it(tmp_path):
         load_model(path)
 
 
+def test_the_closed_loop_training_data_is_made_as_the_lifetime_loop_makes_it():
+    """The closed-loop forest applies to the lifetime's identified model only if its training runs are that
+    loop: the same cycle, plant, signal chain, FLC and identification, and the same connections among them."""
+    import tomllib
+    from pathlib import Path
+
+    scenarios = Path(__file__).resolve().parents[1] / "scenarios"
+    data, lifetime = (tomllib.loads((scenarios / f"{n}.toml").read_text())
+                      for n in ("closed-loop-fault-data", "lifetime"))
+    loop = ("reference", "plant", "adc", "flc", "dac", "identification")
+    for name in loop:
+        assert data["slaves"][name] == lifetime["slaves"][name], name
+    inside = lambda scenario: sorted((c["from"], c["to"]) for c in scenario["connections"]  # noqa: E731
+                                     if c["from"].split(".")[0] in loop and c["to"].split(".")[0] in loop)
+    assert inside(data) == inside(lifetime)
+    diagnosis = lifetime["slaves"]["diagnosis"]["parameters"]
+    assert diagnosis["model"] == "../results/diagnosis-closed-loop/model.joblib"
+    _, definition, _ = load_model(scenarios / diagnosis["model"])
+    assert (definition.na, definition.nb) == (lifetime["slaves"]["identification"]["parameters"]["na"],
+                                              lifetime["slaves"]["identification"]["parameters"]["nb"])
+    assert sorted((c["from"], c["to"]) for c in lifetime["connections"] if c["to"].startswith("diagnosis.")) == \
+        sorted((f"identification.{n}", f"diagnosis.{n}") for n in definition.names)
+    assert {"from": "diagnosis.class", "to": "prognostics.class"} in lifetime["connections"]
+
+
 def test_a_setting_is_open_or_closed_loop_and_reads_its_identifications_orders(tmp_path):
     from cosim.studies.diagnosis import SETTINGS, diagnose
 

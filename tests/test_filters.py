@@ -249,8 +249,9 @@ def test_a_mode_switch_starts_that_modes_filter_on_every_as_seen_so_far(oracle):
     switching = ModeSwitchingFilter(lambda mode: made.append(mode) or ExactFilter(hmms[mode]))
     observed = [100, 95, 95, 90, 90, 85]
     modes = [None, "armature-wear", "armature-wear", "load-friction", "load-friction", "armature-wear"]
+    assert switching.mode is None  # no mode before one is named: what the slave falls back on
     prognoses = [switching.update(value, mode) for value, mode in zip(observed, modes)]
-    assert prognoses[0] is None and switching.history == observed
+    assert prognoses[0] is None and switching.history == observed and switching.mode == "armature-wear"
     assert made == ["armature-wear", "load-friction", "armature-wear"]  # a new filter at each change only
     for k in range(1, len(observed)):  # each as if that mode's filter had seen every AS from the first
         reference = ExactFilter(hmms[modes[k]])

@@ -122,3 +122,27 @@ def test_prognostics_refuses_a_missing_folder_or_filter(models):
         Prognostics("prognostics", models=str(models / "nowhere"))
     with pytest.raises(CosimError, match="'particles' is not one of particle, exact"):
         Prognostics("prognostics", models=str(models), filter="particles")
+
+
+def test_the_studys_replay_follows_the_modes_the_diagnosis_switched_between(models):
+    """The lifetime study replays the slave's particle filter offline for the RUL distributions; where the
+    diagnosis changed the mode, a new filter of that mode took the AS seen so far, and so must the replay."""
+    import pandas as pd
+
+    from cosim.prognostics.hmm_file import load_hmm
+    from cosim.studies.lifetime import Life, judge
+
+    observed = [100, 100, 95, 100, 90, 90, 85, 80, 1]
+    classes = [1, 61, 41, 21, 21, 0, 61, 61, 61]  # healthy (the fallback), load, bearing (no HMM), armature, load
+    slave = Prognostics("prognostics", models=str(models), mode="load-friction", particles=200, seed=7, cycle=CYCLE)
+    rows = cycles(slave, {"AS": observed, "class": classes}, len(observed))
+    assert [row["mode_predicted"] for row in rows] == [5, 5, 5, 1, 1, 1, 5, 5, 5]
+    life = Life("load-friction", 7, True, pd.DataFrame(
+        [{"life.cycle": 0, "flc.AS": 100.0, "prognostics.mode_predicted": 0.0}] +
+        [{"life.cycle": k, "flc.AS": float(v), **{f"prognostics.{n}": r[n] for n in r}}
+         for k, (v, r) in enumerate(zip(observed, rows), start=1)]))
+    hmms = {mode: load_hmm(models / f"{mode}.json", mode) for mode in ("armature-wear", "load-friction")}
+    prognosis = judge(life, hmms, particles=200)  # raises if the replay missed a switch
+    assert np.allclose(prognosis.mean, [row["rul_mean"] for row in rows[:-1]])
+    assert [p.hmm for p in prognosis.prognoses] == [hmms[m] for m in ["load-friction"] * 3 + ["armature-wear"] * 3 +
+                                                    ["load-friction"] * 2]

@@ -62,17 +62,18 @@ SETTINGS = {
         (CAMPAIGNS / "diagnosis-train.toml", CAMPAIGNS / "diagnosis-train-envelope.toml"),
         tuple(CAMPAIGNS / f"diagnosis-test{c}.toml" for c in ("", "-low-grid", "-high-grid", "-noisy-adc",
                                                               "-band-low", "-band-high")),
-        4, 4, "cosim diagnose", "the plant driven open loop by a PRBS (`scenarios/fault-data.toml`), its 4th-order model identified "
-              "online; training: nominal conditions and the operating envelope "
-              "(`scenarios/campaigns/diagnosis-train*.toml`); test: one campaign of other plants per operating "
-              "condition (`diagnosis-test*.toml`). The identification scales its output to the 220 V grid by the "
-              "measured grid voltage."),
+        4, 4, "cosim diagnose",
+        "the plant driven open loop by a PRBS (`scenarios/fault-data.toml`), its 4th-order model identified online; "
+        "training: nominal conditions and the operating envelope (`scenarios/campaigns/diagnosis-train*.toml`); "
+        "test: one campaign of other plants per operating condition (`diagnosis-test*.toml`). The identification "
+        "scales its output to the 220 V grid by the measured grid voltage."),
     "closed-loop": Setting(
         (CAMPAIGNS / "diagnosis-train-closed-loop.toml",), (CAMPAIGNS / "diagnosis-test-closed-loop.toml",),
-        3, 3, "cosim diagnose --closed-loop", "the lifetime study's operating cycle under the adaptive FLC, no excitation added "
-              "(`scenarios/closed-loop-fault-data.toml`), the FLC's own 3rd-order model identified online as in "
-              "`lifetime.toml`; training: `scenarios/campaigns/diagnosis-train-closed-loop.toml` (severities over "
-              "the whole band); test: other plants (`diagnosis-test-closed-loop.toml`)."),
+        3, 3, "cosim diagnose --closed-loop",
+        "the lifetime study's operating cycle under the adaptive FLC, no excitation added "
+        "(`scenarios/closed-loop-fault-data.toml`), the FLC's own 3rd-order model identified online as in "
+        "`lifetime.toml`; training: `scenarios/campaigns/diagnosis-train-closed-loop.toml` (severities over the "
+        "whole band); test: other plants (`diagnosis-test-closed-loop.toml`)."),
 }
 FOREST_SEEDS = 10
 PAPER = "98.06 % with 20 trees"

@@ -40,13 +40,16 @@ from cosim.campaign import load_campaign, run_campaign  # noqa: E402
 from cosim.control.adaptation import GAMMAS, adaptive_space  # noqa: E402
 from cosim.degradation.fault_growth import FaultGrowth  # noqa: E402
 from cosim.errors import CosimError  # noqa: E402
+from cosim.faults.fmea import mode_number, mode_numbered, mode_of_class  # noqa: E402
 from cosim.prognostics.baum_welch import fit_hmm  # noqa: E402
 from cosim.prognostics.degradation_hmm import DegradationHmm  # noqa: E402
 from cosim.prognostics.first_passage import expected_cycles_to_failure  # noqa: E402
 from cosim.prognostics.hmm_file import load_hmm, save_hmm  # noqa: E402
 from cosim.prognostics.metrics import (RulDistribution, alpha_lambda, coverage, phm08_score,  # noqa: E402
                                        prognostic_horizon, relative_accuracy)
+from cosim.prognostics.mode_switching import ModeSwitchingFilter  # noqa: E402
 from cosim.prognostics.particle_filter import ParticleFilter  # noqa: E402
+from cosim.prognostics.prognosis import Prognosis  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
@@ -59,6 +62,8 @@ HMM_STATES, HMM_EMISSION = 50, "gaussian"
 ENDED = {1: "requirement violated", 2: "AS at its floor", 3: "max cycles"}
 #: the requirement's limits (scenarios/lifetime.toml), drawn in Fig. 12
 LIMITS = {"rise_time": 3.0, "settling_time": 5.0, "overshoot": 1.0, "steady_state_error": 2.0}
+#: a fault's severity (its position in the class's band) below which the diagnosis is judged apart
+EARLY = 0.2
 #: the paper's figures
 PAPER = {"extension": 514, "life": 514, "accuracy_level": 0.97}
 
@@ -147,6 +152,7 @@ class Prognostics:
     mean: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    prognoses: list[Prognosis] = field(repr=False)  # the filter's, replayed offline
     distributions: list[RulDistribution] = field(repr=False)
 
     @property
@@ -179,13 +185,30 @@ class Prognostics:
         return self.distributions[-1].mass_within(0, self.truth[-1]) > 0
 
 
-def judge(life: Life, hmm: DegradationHmm, particles: int = 1000) -> Prognostics:
+def replay(life: Life, hmms: dict[str, DegradationHmm], particles: int = 1000) -> list[Prognosis]:
+    """The prognostics slave's filter replayed offline on the life's AS, cycles 1 .. end - 1, on the mode it
+    predicted for in each cycle (`prognostics.mode_predicted`), switching as the slave switched (the same seed)."""
+    switching = ModeSwitchingFilter(lambda mode: ParticleFilter(hmms[mode], particles, seed=life.seed))
+    prognoses = []
+    for cycle, (value, number) in enumerate(zip(life.adaptive_space(), life.rows["prognostics.mode_predicted"]
+                                                .iloc[1:-1].astype(int)), start=1):
+        try:
+            mode = mode_numbered(number).name
+        except ValueError:
+            mode = None
+        if mode not in hmms:
+            raise CosimError(f"life {life.seed} ({life.mode}) predicted for no learnt mode at cycle {cycle} "
+                             f"(mode_predicted {number})")
+        prognoses.append(switching.update(value, mode))
+    return prognoses
+
+
+def judge(life: Life, hmms: dict[str, DegradationHmm], particles: int = 1000) -> Prognostics:
     """The life's online predictions (the prognostics slave's outputs) and the same filter replayed offline
     for the distributions; the replay must agree with the online means (the same seed, the same AS)."""
     rows = life.rows.iloc[1:-1]  # cycles 1 .. end - 1: at the end there is nothing left to predict
     times = rows["life.cycle"].to_numpy(dtype=float)
-    replay = ParticleFilter(hmm, particles, seed=life.seed)
-    prognoses = [replay.update(value) for value in life.adaptive_space()[:len(rows)]]
+    prognoses = replay(life, hmms, particles)
     distributions = [RulDistribution.from_pmf(p.rul_pmf) for p in prognoses]
     mean = rows["prognostics.rul_mean"].to_numpy()
     offline = np.array([p.rul_mean for p in prognoses])
@@ -194,7 +217,7 @@ def judge(life: Life, hmm: DegradationHmm, particles: int = 1000) -> Prognostics
         raise CosimError(f"the offline replay of life {life.seed} ({life.mode}) does not reproduce its online RUL at "
                          f"cycle {times[worst]:g} ({offline[worst]:.3f} against {mean[worst]:.3f})")
     return Prognostics(life, times, life.cycles - times, mean, rows["prognostics.rul_lower"].to_numpy(),
-                       rows["prognostics.rul_upper"].to_numpy(), distributions)
+                       rows["prognostics.rul_upper"].to_numpy(), prognoses, distributions)
 
 
 @dataclass
@@ -290,7 +313,7 @@ def run_study(out_dir: str | Path, full: bool = False, workers: int | None = Non
         hmms = {path.stem: load_hmm(path, path.stem) for path in sorted(folder.glob("*.json"))}
         lives = run("quick", _models(folder))
         train, heldout, static = [], [life for life in lives if life.adaptive], [l for l in lives if not l.adaptive]
-    prognostics = [judge(life, hmms[life.mode]) for life in heldout if life.mode in hmms]
+    prognostics = [judge(life, hmms) for life in heldout if life.mode in hmms]
     extension = extension_of([life for life in heldout if life.mode == "load-friction"], static)
     growth = {k.split(".", 1)[1]: v for k, v in size.overrides.items() if k.split(".", 1)[0] == "degradation" and
               k.split(".", 1)[1] in ("beta_true", "beta_spread", "max_jump", "creep")}
@@ -329,21 +352,18 @@ def _fig10(lives: list[Life], path: Path, title: str) -> None:
     plt.close(figure)
 
 
-def _fig11(prognosis: Prognostics, hmm: DegradationHmm, path: Path) -> None:
-    """AS predicted with its 97 % band from three cycles, and the RUL with its band against the truth."""
+def _fig11(prognosis: Prognostics, path: Path) -> None:
+    """AS predicted with its 97 % band from three cycles (on the HMM the prognostics then predicted with), and
+    the RUL with its band against the truth."""
     life, end = prognosis.life, prognosis.life.cycles
     observed = life.adaptive_space()
     starts = [1, max(1, end // 2), max(1, int(0.8 * end))]
     figure, axes = plt.subplots(1, 4, figsize=(15, 3.8))
-    replay = ParticleFilter(hmm, 1000, seed=life.seed)
-    forecasts = {}
-    for cycle, value in enumerate(observed[:max(starts)], start=1):
-        posterior = replay.update(value)
-        if cycle in starts:
-            forecasts[cycle] = posterior
     for axis, start in zip(axes[:3], starts):
+        forecast = prognosis.prognoses[start - 1]
+        hmm = forecast.hmm
         horizon = np.arange(0, end - start + 40)
-        pmfs = np.array([forecasts[start].observation_forecast(int(k)) for k in horizon])
+        pmfs = np.array([forecast.observation_forecast(int(k)) for k in horizon])
         cdf = np.cumsum(pmfs, axis=1)
         low = hmm.alphabet[np.argmax(cdf >= 0.015, axis=1)]
         high = hmm.alphabet[np.argmax(cdf >= 0.985, axis=1)]
@@ -352,7 +372,7 @@ def _fig11(prognosis: Prognostics, hmm: DegradationHmm, path: Path) -> None:
         axis.plot(start + horizon, mean, label="predicted mean")
         axis.plot(np.arange(1, end + 1), observed, "k.", markersize=2, label="AS observed")
         axis.axvline(start, color="grey", linewidth=0.8)
-        axis.set_title(f"AS predicted at cycle {start}", fontsize=9)
+        axis.set_title(f"AS predicted at cycle {start} ({hmm.metadata.get('mode', '?')} HMM)", fontsize=9)
         axis.set_xlabel("operating cycle")
         axis.set_ylabel("Adaptive Space")
         axis.grid(True, alpha=0.3)
@@ -406,6 +426,45 @@ def _lives_table(study: LifetimeStudy) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def diagnosis_of(life: Life) -> dict:
+    """How the closed-loop diagnosis followed the life's true class, cycle by cycle from cycle 1: a cycle's
+    diagnosis (`diagnosis.class` at its end, 0 undecided) is of the plant that ran in it, whose class the
+    degradation gave at the end of the cycle before. Over the decided cycles: the share naming the true
+    class; over the decided cycles of a faulty plant: the share naming the life's mode (also apart below
+    EARLY of the band, where the open-loop diagnosis is weak too) and the share naming another; the first
+    cycle naming the mode against the first faulty one; and the share of cycles the prognostics predicted
+    on the life's mode."""
+    rows = life.rows.iloc[1:]
+    diagnosed = rows["diagnosis.class"].astype(int)
+    truth = life.rows["degradation.class"].shift(1).iloc[1:].astype(int)
+    severity = life.rows["degradation.severity"].shift(1).iloc[1:]
+    decided = diagnosed != 0
+    named = diagnosed.map(lambda c: getattr(mode_of_class(c), "name", None) if c else None)
+    faulty = decided & (truth != 1)
+    right_mode = faulty & (named == life.mode)
+    early = faulty & (severity < EARLY)
+    cycles = rows["life.cycle"].astype(int)
+    share = lambda hits, among: float(hits[among].mean()) if among.any() else float("nan")  # noqa: E731
+    predicted = rows["prognostics.mode_predicted"] if "prognostics.mode_predicted" in rows else None
+    return {"mode": life.mode, "seed": life.seed, "adaptive": life.adaptive, "cycles": life.cycles,
+            "decided_cycles": int(decided.sum()), "class_right": share(diagnosed == truth, decided),
+            "decided_faulty_cycles": int(faulty.sum()), "mode_right": share(right_mode, faulty),
+            "mode_right_early": share(right_mode, early), "mode_right_later": share(right_mode, faulty & ~early),
+            "other_mode": share(named.notna() & (named != life.mode), faulty),
+            "healthy_called_faulty": int((decided & (truth == 1) & (diagnosed != 1)).sum()),
+            "first_faulty_cycle": int(cycles[truth != 1].iloc[0]) if (truth != 1).any() else None,
+            "first_named_cycle": int(cycles[right_mode].iloc[0]) if right_mode.any() else None,
+            "prognostics_on_mode": float("nan") if predicted is None else
+            float((predicted.astype(int) == mode_number(life.mode)).iloc[:-1].mean())}
+
+
+def _diagnosis_table(study: LifetimeStudy) -> pd.DataFrame:
+    table = pd.DataFrame([{"group": group, **diagnosis_of(life)}
+                          for group, lives in (("train", study.train), ("held-out", study.heldout),
+                                               ("static", study.static)) for life in lives])
+    return table.astype({"first_faulty_cycle": "Int64", "first_named_cycle": "Int64"}) if len(table) else table
+
+
 def _metrics_table(study: LifetimeStudy) -> pd.DataFrame:
     return pd.DataFrame([{"mode": p.life.mode, "seed": p.life.seed, "cycles": p.life.cycles,
                           "coverage_97": p.coverage, "alpha_lambda_0.5": p.alpha_lambda(),
@@ -420,18 +479,20 @@ def _write(study: LifetimeStudy, out: Path) -> None:
     lives.to_csv(out / "lives.csv", index=False)
     metrics = _metrics_table(study)
     metrics.to_csv(out / "prognostics.csv", index=False)
+    diagnosis = _diagnosis_table(study)
+    diagnosis.to_csv(out / "diagnosis.csv", index=False, float_format="%.4f")
     figure_lives = [life for life in (study.train or study.heldout) if life.mode == "load-friction"][:10]
     _fig10(figure_lives, out / "fig10-ds-and-as.png",
            f"DS and AS of {len(figure_lives)} {'training' if study.train else 'adaptive'} lives (load friction)")
     shown = next((p for p in study.prognostics if p.life.mode == "load-friction"), None)
     if shown is not None:
-        _fig11(shown, study.hmms[shown.life.mode], out / "fig11-prognostics.png")
+        _fig11(shown, out / "fig11-prognostics.png")
     static = {life.seed: life for life in study.static}
     pair = next((life for life in study.heldout if life.seed in static and life.mode == "load-friction"), None)
     if pair is not None:
         _fig12(static[pair.seed], pair, out / "fig12-static-against-adaptive.png")
-    (out / "lifetime.md").write_text(report(study, lives, metrics))
-    study.files += [out / n for n in ("lives.csv", "prognostics.csv", "fig10-ds-and-as.png", "fig11-prognostics.png",
+    (out / "lifetime.md").write_text(report(study, lives, metrics, diagnosis))
+    study.files += [out / n for n in ("lives.csv", "prognostics.csv", "diagnosis.csv", "fig10-ds-and-as.png", "fig11-prognostics.png",
                                        "fig12-static-against-adaptive.png", "lifetime.md") if (out / n).exists()]
 
 
@@ -442,10 +503,12 @@ def _number(value: float) -> str:
 
 def _mean_sd(values) -> str:
     values = np.asarray(values, dtype=float)
+    if not len(values):
+        return "-"
     return f"{_number(values.mean())} ± {_number(values.std(ddof=1))}" if len(values) > 1 else _number(values.mean())
 
 
-def report(study: LifetimeStudy, lives: pd.DataFrame, metrics: pd.DataFrame) -> str:
+def report(study: LifetimeStudy, lives: pd.DataFrame, metrics: pd.DataFrame, diagnosis: pd.DataFrame) -> str:
     ext = study.extension
     low, high = ext.interval()
     command = "cosim lifetime --full" if study.full else "cosim lifetime"
@@ -492,6 +555,8 @@ def report(study: LifetimeStudy, lives: pd.DataFrame, metrics: pd.DataFrame) -> 
                   "the filter moves there."]
         lines += ["", f"The paper predicts with 1000 particles at {PAPER['accuracy_level']:.0%}; it shows the predictions "
                       f"of one life at t = 1, 200 and 400 (Fig. 11), no coverage figure.", ""]
+    if len(diagnosis):
+        lines += _diagnosis_lines(diagnosis)
     if study.hmms:
         lines += ["## The learnt HMMs against the true chain and the lives", "",
                   "| mode | states | expected life, learnt HMM (cycles) | expected life, the true chain under the "
@@ -509,3 +574,36 @@ def report(study: LifetimeStudy, lives: pd.DataFrame, metrics: pd.DataFrame) -> 
         lines += ["Campaign wall times (of the lives this run ran, not reused): " + ", ".join(
             f"{k} {seconds:.0f} s for {ran} lives" for k, (seconds, ran) in study.wall_times.items()) + ".", ""]
     return "\n".join(lines)
+
+
+def _diagnosis_lines(diagnosis: pd.DataFrame) -> list[str]:
+    lines = ["## Diagnosis in the closed loop", "",
+             "The fault-diagnosis slave classifies the FLC's own identified model once per cycle (its `after`, "
+             "`average_of` and `min_probability` in `scenarios/lifetime.toml`) with the forest of `cosim diagnose "
+             "--closed-loop`, trained on faults held over five cycles of this operating cycle, no "
+             "excitation added. Its class feeds the prognostics: they predict on the HMM of the last mode it named "
+             "that has one, and on the campaign's mode (the life's) until it names one. A cycle is judged against "
+             "the class of the plant that ran in it. Per group of lives, mean ± sd over the lives:", "",
+             f"| group | mode | lives | cycles decided | right class | decided faulty cycles naming the life's "
+             f"mode: all | severity below {EARLY:g} | from {EARLY:g} | naming another mode | healthy cycles called "
+             "faulty | first faulty cycle | first cycle naming the mode | cycles the prognostics predicted on the "
+             "life's mode |", "| --- |" + " --- |" * 12]
+    for (group, mode), rows in diagnosis.groupby(["group", "mode"], sort=False):
+        named = rows["first_named_cycle"].dropna()
+        first_named = "never" if named.empty else _mean_sd(named) + (
+            "" if len(named) == len(rows) else f" ({len(named)} lives)")
+        lines.append(f"| {group} | {mode} | {len(rows)} | {_mean_sd(rows['decided_cycles'])} | "
+                     f"{_percent(rows['class_right'])} | {_percent(rows['mode_right'])} | "
+                     f"{_percent(rows['mode_right_early'])} | {_percent(rows['mode_right_later'])} | "
+                     f"{_percent(rows['other_mode'])} | {_mean_sd(rows['healthy_called_faulty'])} | "
+                     f"{_mean_sd(rows['first_faulty_cycle'].dropna())} | {first_named} | "
+                     f"{_percent(rows['prognostics_on_mode'])} |")
+    return lines + [""]
+
+
+def _percent(values) -> str:
+    """Shares as percent, mean ± sd over the lives that have one."""
+    values = 100 * pd.Series(values, dtype=float).dropna().to_numpy()
+    if not len(values):
+        return "-"
+    return f"{values.mean():.1f} ± {values.std(ddof=1):.1f} %" if len(values) > 1 else f"{values.mean():.1f} %"
