@@ -505,7 +505,8 @@ def parser() -> argparse.ArgumentParser:
                                "diagnosis-train-closed-loop.toml)")
     diagnose.add_argument("--test", type=Path, metavar="CAMPAIGN", action="append",
                           help="a test campaign, repeatable, the nominal first (default: "
-                               "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-*.toml; with "
+                               "scenarios/campaigns/diagnosis-test.toml, then diagnosis-test-CONDITION.toml for the "
+                               "low-grid, high-grid, noisy-adc, band-low and band-high conditions; with "
                                "--closed-loop diagnosis-test-closed-loop.toml)")
     diagnose.add_argument("--out", type=Path, metavar="DIR",
                           help="where to write results (default: ./out/diagnosis, with --closed-loop "
