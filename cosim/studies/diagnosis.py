@@ -207,14 +207,14 @@ def diagnose(out_dir: str | Path, setting: str = "open-loop", train_campaigns: t
     judge on each test campaign."""
     if setting not in SETTINGS:
         raise CosimError(f"a diagnosis setting is one of {', '.join(SETTINGS)}, not '{setting}'")
-    chosen = SETTINGS[setting]
-    train_campaigns, test_campaigns = train_campaigns or chosen.training, test_campaigns or chosen.tests
+    config = SETTINGS[setting]
+    train_campaigns, test_campaigns = train_campaigns or config.training, test_campaigns or config.tests
     out_dir = Path(out_dir)
     train = pd.concat([_table(Path(c), out_dir, from_tables, workers, scheduler, progress).assign(
         **{SOURCE: folder_of(Path(c))}) for c in train_campaigns], ignore_index=True)
     tests = {condition_of(Path(c)): _table(Path(c), out_dir, from_tables, workers, scheduler, progress)
              for c in test_campaigns}
-    return train_and_judge(train, tests, out_dir, chosen)
+    return train_and_judge(train, tests, out_dir, config)
 
 
 def _write_report(study: DiagnosisStudy, out_dir: Path) -> list[Path]:

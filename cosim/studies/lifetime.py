@@ -492,8 +492,9 @@ def _write(study: LifetimeStudy, out: Path) -> None:
     if pair is not None:
         _fig12(static[pair.seed], pair, out / "fig12-static-against-adaptive.png")
     (out / "lifetime.md").write_text(report(study, lives, metrics, diagnosis))
-    study.files += [out / n for n in ("lives.csv", "prognostics.csv", "diagnosis.csv", "fig10-ds-and-as.png", "fig11-prognostics.png",
-                                       "fig12-static-against-adaptive.png", "lifetime.md") if (out / n).exists()]
+    study.files += [out / n for n in ("lives.csv", "prognostics.csv", "diagnosis.csv", "fig10-ds-and-as.png",
+                                       "fig11-prognostics.png", "fig12-static-against-adaptive.png", "lifetime.md")
+                    if (out / n).exists()]
 
 
 def _number(value: float) -> str:
