@@ -18,7 +18,8 @@ from scipy.stats import norm
 
 from cosim.prognostics.baum_welch import (
     CATEGORICAL_SMOOTHING, GAUSSIAN_FLOOR, MIN_VARIANCE, TRANSITION_PRIOR, _emission_table, _initial_model,
-    _left_right, _level_of_state, _segmentation, _TiedCategoricalHMM, _TiedGaussianHMM, fit_hmm)
+    _left_right, _level_of_state, _regime_chain, _segmentation, _TiedCategoricalHMM, _TiedGaussianHMM,
+    _TiedRegimesGaussianHMM, fit_hmm)
 from cosim.prognostics.degradation_hmm import DegradationHmm
 
 #: three short lives, strictly decreasing, so that the isotonic fit of restart 0 is the life itself
@@ -28,6 +29,7 @@ LIVES = [np.array([100, 97, 93, 71, 66, 64, 30, 22, 1]), np.array([98, 95, 70, 6
 #: life, 66.33 and 32.67 of 99 .. 1 for the third, and so on), restart 1 by equal time (cycle * 3 // cycles)
 BY_LEVEL = [[0, 0, 0, 0, 1, 1, 2, 2, 3], [0, 0, 0, 0, 1, 2, 2, 3], [0, 0, 0, 0, 0, 1, 2, 3]]
 BY_TIME = [[0, 0, 0, 1, 1, 1, 2, 2, 3], [0, 0, 0, 1, 1, 2, 2, 3], [0, 0, 0, 1, 1, 2, 2, 3]]
+LAST_FAILED_OF_3, LAST_FAILED_OF_4 = np.arange(3) == 2, np.arange(4) == 3
 
 
 def test_the_segmentations_by_hand():
@@ -66,6 +68,7 @@ def test_the_levels_of_the_hidden_states():
     assert _level_of_state(3, 1).tolist() == [0, 1, 2]
     assert _level_of_state(3, 2).tolist() == [0, 0, 1, 1, 2]
     assert _level_of_state(4, 3).tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 3]
+    assert _level_of_state(3, 1, regimes=2).tolist() == [0, 0, 1, 1, 2, 2]
 
 
 def test_a_jump_pmf_per_row_by_hand():
@@ -78,7 +81,7 @@ def test_the_initial_gaussian_model_from_the_segments_by_hand():
     life spends there on average, c, as 1 - 1 / c / mean jump ((max_jump + 1) / 2); the other jumps share the rest."""
     values = np.concatenate(LIVES).astype(float)
     state = np.concatenate(BY_LEVEL)
-    model = _initial_model(LIVES, [np.array(s) for s in BY_LEVEL], 4, 1, "gaussian", 2, False, np.arange(1, 101),
+    model = _initial_model(LIVES, [np.array(s) for s in BY_LEVEL], 4, 1, 1, "gaussian", 2, False, np.arange(1, 101),
                            17, 0.5)
     assert type(model) is GaussianHMM and model.n_components == 4 and model.covariance_type == "diag"
     assert (model.n_iter, model.tol, model.params, model.init_params, model.implementation) == \
@@ -103,7 +106,7 @@ def test_an_unvisited_state_starts_between_its_neighbours_and_stays_one_cycle():
                 np.array([0, 0, 0, 0, 0, 0, 0, 3])]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        model = _initial_model(LIVES, segments, 4, 1, "gaussian", 1, False, np.arange(1, 101), 5, 1.0)
+        model = _initial_model(LIVES, segments, 4, 1, 1, "gaussian", 1, False, np.arange(1, 101), 5, 1.0)
     means = model.means_[:, 0]
     assert means[1] == 25.0 and means[2] == pytest.approx((25.0 + 1.0) / 2) and model._covars_[1:3, 0].tolist() == \
         [1.0, 1.0]
@@ -114,7 +117,7 @@ def test_an_unvisited_state_starts_between_its_neighbours_and_stays_one_cycle():
 def test_the_initial_model_of_sub_states_and_of_the_homogeneous_chain():
     """Each level's cycles are shared by its sub-states; a categorical start is the level's AS counts plus one."""
     alphabet = np.array([1, 25, 50, 75, 100])
-    model = _initial_model(LIVES, [np.array(s) for s in BY_TIME], 4, 2, "categorical", 2, False, alphabet, 9, 2.0)
+    model = _initial_model(LIVES, [np.array(s) for s in BY_TIME], 4, 2, 1, "categorical", 2, False, alphabet, 9, 2.0)
     assert type(model) is _TiedCategoricalHMM and model.n_components == 7 and model.n_features == 5
     assert (model.params, model.init_params, model.emissionprob_prior) == ("te", "", 1.0)
     assert model.level.tolist() == [0, 0, 1, 1, 2, 2, 3] and model.transition_group.tolist() == [0, 0, 1, 1, 2, 2]
@@ -124,7 +127,7 @@ def test_the_initial_model_of_sub_states_and_of_the_homogeneous_chain():
     assert model.emissionprob_ == pytest.approx(emission[[0, 0, 1, 1, 2, 2, 3]], rel=1e-12)
     stay = 1 - 1 / (np.array([9, 7, 6]) / 3 / 2) / 1.5
     assert np.diagonal(model.transmat_)[:-1] == pytest.approx(np.repeat(stay, 2), rel=1e-12)
-    homogeneous = _initial_model(LIVES, [np.array(s) for s in BY_TIME], 4, 1, "gaussian", 2, True, alphabet, 9, 2.0)
+    homogeneous = _initial_model(LIVES, [np.array(s) for s in BY_TIME], 4, 1, 1, "gaussian", 2, True, alphabet, 9, 2.0)
     assert type(homogeneous) is _TiedGaussianHMM and homogeneous.transition_group.tolist() == [0, 0, 0]
 
 
@@ -136,7 +139,7 @@ def test_the_discretized_gaussian_is_the_mass_of_its_density_around_each_as_valu
     model = GaussianHMM(3, covariance_type="diag")
     model.n_features = 1
     model.means_, model.covars_ = np.array([[95.0], [52.0], [1.0]]), np.array([[16.0], [6.25], [0.25]])
-    table = _emission_table(model, "gaussian", alphabet)
+    table = _emission_table(model, "gaussian", alphabet, LAST_FAILED_OF_3)
     for k, (mean, sd) in enumerate([(95.0, 4.0), (52.0, 2.5)]):
         mass = np.array([0.0] + [quad(norm(mean, sd).pdf, lo, min(hi, mean + 40 * sd), epsabs=0, epsrel=1e-13)[0]
                                  + GAUSSIAN_FLOOR for lo, hi in zip(edges, edges[1:])])  # AS 1: the failure's
@@ -150,7 +153,7 @@ def test_the_categorical_emission_is_mixed_with_the_uniform_pmf():
     mixed = (1 - CATEGORICAL_SMOOTHING) * model.emissionprob_ + CATEGORICAL_SMOOTHING / 4
     mixed[:2, 0] = 0.0
     expected = np.vstack([mixed[:2] / mixed[:2].sum(axis=1, keepdims=True), [1.0, 0.0, 0.0, 0.0]])
-    assert _emission_table(model, "categorical", np.array([1, 30, 60, 100])) == pytest.approx(expected, rel=1e-12)
+    assert _emission_table(model, "categorical", np.array([1, 30, 60, 100]), LAST_FAILED_OF_3) == pytest.approx(expected, rel=1e-12)
 
 
 def tied_gaussian(level, group, max_jump):
@@ -226,7 +229,7 @@ def reference_fit(lives, segmentations, emission, alphabet, n_iter):
                     implementation="scaling")
     best = None
     for restart, segments in enumerate(segmentations):
-        start = _initial_model(lives, [np.array(s) for s in segments], 4, 1, emission, 2, False, alphabet, n_iter, 1.0)
+        start = _initial_model(lives, [np.array(s) for s in segments], 4, 1, 1, emission, 2, False, alphabet, n_iter, 1.0)
         if emission == "gaussian":
             model = GaussianHMM(covariance_type="diag", min_covar=MIN_VARIANCE, params="tmc", **settings)
             model.means_, model.covars_ = start.means_, start._covars_
@@ -248,11 +251,11 @@ def test_the_gaussian_fit_is_hmmlearns_em_from_the_best_start():
     assert hmm.transmat == pytest.approx(reference.transmat_ / reference.transmat_.sum(axis=1, keepdims=True),
                                          rel=1e-9, abs=1e-15)
     assert hmm.startprob.tolist() == [1.0, 0.0, 0.0, 0.0] and hmm.failed.tolist() == [False, False, False, True]
-    assert hmm.emission == pytest.approx(_emission_table(reference, "gaussian", np.arange(1, 101)), rel=1e-9,
+    assert hmm.emission == pytest.approx(_emission_table(reference, "gaussian", np.arange(1, 101), LAST_FAILED_OF_4), rel=1e-9,
                                          abs=1e-300)
     assert hmm.alphabet.tolist() == list(range(1, 101)) and hmm.ds_of_state.tolist() == [0, 1, 2, 3]
     assert hmm.metadata == {
-        "mode": "bearing", "emission_model": "gaussian", "levels": 4, "substates": 1, "states": 4, "max_jump": 2,
+        "mode": "bearing", "emission_model": "gaussian", "levels": 4, "substates": 1, "regimes": 1, "states": 4, "max_jump": 2,
         "homogeneous": False, "lives": 3, "observations": 25, "training_log_likelihood": pytest.approx(score),
         "iterations": reference.monitor_.iter, "converged": reference.monitor_.converged, "restarts": 2,
         "best_restart": restart, "seed": 3, "hmmlearn": version("hmmlearn")}
@@ -264,7 +267,7 @@ def test_the_categorical_fit_is_hmmlearns_em_on_the_alphabet_then_smoothed():
     alphabet = np.array([1, 25, 50, 75, 100])
     hmm = fit_hmm(LIVES, states=4, emission="categorical", alphabet=alphabet, restarts=2, n_iter=4)
     reference, score, restart = reference_fit(LIVES, [BY_LEVEL, BY_TIME], "categorical", alphabet, 4)
-    assert hmm.emission == pytest.approx(_emission_table(reference, "categorical", alphabet), rel=1e-9)
+    assert hmm.emission == pytest.approx(_emission_table(reference, "categorical", alphabet, LAST_FAILED_OF_4), rel=1e-9)
     assert hmm.transmat == pytest.approx(reference.transmat_, rel=1e-9, abs=1e-15)
     assert hmm.alphabet.tolist() == alphabet.tolist() and hmm.metadata["best_restart"] == restart
     assert hmm.metadata["emission_model"] == "categorical" and hmm.metadata["training_log_likelihood"] == \
@@ -295,19 +298,71 @@ def test_of_equally_good_restarts_the_first_is_kept():
 def test_the_defaults_are_the_model_selections_choice():
     """results/prognostics/model_selection.csv: by the mean held-out log-likelihood over its seeds, each candidate
     apart (Erlang sojourns too), 50 gaussian states with jumps of up to 2, a free chain and one substate (geometric
-    sojourns) win for both growth laws; two restarts are the two fixed starts
+    sojourns) win for both growth laws among the chains of one stress regime. The stress regimes are not the
+    default: the AS likelihood cannot tell them from one regime (under 0.001 nats per observation either way,
+    where seeds spread by 0.03 to 0.06), and they double the hidden states. Two restarts are the two fixed starts
     (by AS level, by time), 200 EM iterations at most with a tolerance of 1 in log-likelihood."""
     import inspect
 
     import pandas as pd
 
     selection = pd.read_csv(Path(__file__).resolve().parents[1] / "results" / "prognostics" / "model_selection.csv")
-    keys = ["emission", "states", "max_jump", "homogeneous", "substates"]
+    keys = ["emission", "states", "max_jump", "homogeneous", "substates", "regimes"]
     means = selection.groupby(["mode", *keys]).held_out_log_likelihood.mean().reset_index()
     defaults = {name: p.default for name, p in inspect.signature(fit_hmm).parameters.items()}
     for mode, rows in means.groupby("mode"):
-        assert rows.loc[rows.held_out_log_likelihood.idxmax(), keys].tolist() == [defaults[k] for k in keys], mode
+        single = rows[rows.regimes == 1]
+        assert single.loc[single.held_out_log_likelihood.idxmax(), keys].tolist() == [defaults[k] for k in keys], mode
+        assert abs(rows.held_out_log_likelihood.max() - single.held_out_log_likelihood.max()) < 0.001, mode
     assert (defaults["restarts"], defaults["n_iter"], defaults["tol"]) == (2, 200, 1.0)
+
+
+def test_the_regime_chain_by_hand():
+    """Two levels, two regimes: the regime moves first (switch), then the level jumps by the new regime's pmf."""
+    switch = np.array([[0.9, 0.1], [0.2, 0.8]])
+    jumps = np.array([[[0.7, 0.3], [0.4, 0.6]]])  # [level 0, new regime, jump 0 / 1]
+    assert _regime_chain(switch, jumps) == pytest.approx(np.array(
+        [[0.63, 0.04, 0.27, 0.06], [0.14, 0.32, 0.06, 0.48], [0, 0, 1, 0], [0, 0, 0, 1]]), rel=1e-12)
+    clipped = _regime_chain(switch, np.array([[[0.5, 0.25, 0.25], [0.2, 0.2, 0.6]]]))  # jump 2 lands on level 1
+    assert clipped[0] == pytest.approx(np.array([0.45, 0.02, 0.45, 0.08]), rel=1e-12)
+
+
+def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_old_regime():
+    """States (level, regime) = 0: (0, 0), 1: (0, 1), 2: (1, 0), 3: (1, 1), 4 and 5 failed; max_jump 1."""
+    model = _TiedRegimesGaussianHMM(6, covariance_type="diag", params="tmc", init_params="",
+                                    transmat_prior=TRANSITION_PRIOR)
+    model.max_jump, model.regimes, model.level = 1, 2, np.repeat(np.arange(3), 2)
+    model.startprob_, model.transmat_ = np.eye(6)[0], np.eye(6)
+    model.means_, model.covars_ = np.ones((6, 1)), np.ones((6, 1))
+    trans = np.array([[4.0, 1.0, 2.0, 1.0, 0, 0], [1.0, 3.0, 0.5, 2.0, 0, 0], [0, 0, 5.0, 1.0, 2.0, 0.5],
+                      [0, 0, 1.0, 6.0, 1.0, 3.0], [0, 0, 0, 0, 9.0, 0], [0, 0, 0, 0, 0, 7.0]])
+    model._do_mstep({"nobs": 1, "start": np.eye(6)[0], "trans": trans, "post": np.arange(1.0, 7.0),
+                     "obs": np.arange(1.0, 7.0)[:, None] * 50, "obs**2": np.arange(1.0, 7.0)[:, None] * 3000})
+    prior = TRANSITION_PRIOR - 1
+    switch = np.array([[4 + 2 + 5 + 2, 1 + 1 + 1 + 0.5], [1 + 0.5 + 1 + 1, 3 + 2 + 6 + 3]]) + prior
+    jumps = np.array([[[4 + 1, 2 + 0.5], [1 + 3, 1 + 2]], [[5 + 1, 2 + 1], [1 + 6, 0.5 + 3]]]) + prior
+    switch, jumps = switch / switch.sum(axis=1, keepdims=True), jumps / jumps.sum(axis=-1, keepdims=True)
+    expected = np.zeros((6, 6))
+    for level, regime, new_regime, jump in np.ndindex(2, 2, 2, 2):
+        expected[2 * level + regime, 2 * (level + jump) + new_regime] += switch[regime, new_regime] * \
+            jumps[level, new_regime, jump]
+    expected[4, 4] = expected[5, 5] = 1.0
+    assert model.transmat_ == pytest.approx(expected, rel=1e-12)
+    assert model.means_[:, 0] == pytest.approx(np.repeat([50 * 3 / 3, 50 * 7 / 7, 50 * 11 / 11], 2), rel=1e-12)
+
+
+def test_learnt_regimes_keep_the_factored_chain_the_level_emissions_and_the_failure():
+    hmm = fit_hmm(LIVES, states=3, max_jump=1, regimes=2, restarts=1, n_iter=5)
+    assert hmm.states == 6 and hmm.ds_of_state.tolist() == [0, 0, 1, 1, 2, 2] and hmm.metadata["regimes"] == 2
+    assert hmm.failed.tolist() == [False] * 4 + [True] * 2 and np.all(hmm.startprob[2:] == 0)
+    assert np.array_equal(hmm.emission[0], hmm.emission[1]) and np.array_equal(hmm.emission[2], hmm.emission[3])
+    assert hmm.emission[:4, 0].tolist() == [0.0] * 4 and hmm.emission[4:, 0].tolist() == [1.0, 1.0]
+    t = hmm.transmat
+    switch = [t[2 * level:2 * level + 2].reshape(2, 3, 2).sum(axis=1) for level in (0, 1)]  # [regime, new regime]
+    assert switch[0] == pytest.approx(switch[1], rel=1e-9)  # one switch for all levels
+    jumps = t[0:2, 0:4].reshape(2, 2, 2) / switch[0][:, None, :]  # [regime, jump, new regime]
+    assert jumps[0] == pytest.approx(jumps[1], rel=1e-9)  # the jump depends on the new regime only
+    assert t[4:, 4:].tolist() == [[1.0, 0.0], [0.0, 1.0]]
 
 
 def test_learning_keeps_the_band_the_ties_and_the_failure():

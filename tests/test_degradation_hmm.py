@@ -71,34 +71,39 @@ def test_forward_algorithm_agrees_with_hmmlearn(learnt, lives):
             assert posterior == pytest.approx(reference.predict_proba(symbols[:cycle + 1])[-1], abs=1e-9)
 
 
-#: the study's default structure with geometric (1) and Erlang (2) sojourns: what the RUL log score decides
-SOJOURNS = tuple(("gaussian", 50, 2, False, k) for k in (1, 2))
+#: the study's default structure with geometric sojourns, Erlang sojourns (2 substates) and 2 stress regimes:
+#: what the RUL log score decides
+STRUCTURES = (("gaussian", 50, 2, False, 1, 1), ("gaussian", 50, 2, False, 2, 1), ("gaussian", 50, 2, False, 1, 2))
+CHOSEN = {MODE: 1, "load-friction": 2}  # the index of each law's choice in STRUCTURES
 
 
 @pytest.fixture(scope="module")
 def selection_by_mode():
-    """The study's model selection between the two sojourn shapes, per growth law: its rows and chosen HMM."""
-    return {mode: model_selection(mode, SEED, SOJOURNS) for mode in (MODE, "load-friction")}
+    """The study's model selection among the three structures, per growth law: its rows and chosen HMM."""
+    return {mode: model_selection(mode, SEED, STRUCTURES) for mode in (MODE, "load-friction")}
+
+
+@pytest.mark.parametrize("mode", [MODE, "load-friction"])
+def test_the_rul_log_score_chooses_erlang_sojourns_without_stress_memory_and_regimes_with_it(selection_by_mode, mode):
+    """The AS log-likelihood prefers the geometric sojourns for both laws. The log score of the RUL predictions
+    on the validation lives sees the calibration: under unbounded stress the geometric sojourns' intervals are
+    too wide and Erlang sojourns narrow them; under the bounded stress's memory they are too narrow and stress
+    regimes widen them (Erlang sojourns would narrow them further)."""
+    rows, chosen = selection_by_mode[mode]
+    assert [row["chosen"] for row in rows] == [k == CHOSEN[mode] for k in range(len(STRUCTURES))]
+    assert (chosen.metadata["substates"], chosen.metadata["regimes"]) == STRUCTURES[CHOSEN[mode]][4:]
+    geometric, erlang, regimes = rows
+    assert erlang["validation_coverage"] < geometric["validation_coverage"]
+    if mode == "load-friction":
+        assert regimes["validation_coverage"] > geometric["validation_coverage"]
+    assert geometric["held_out_log_likelihood"] > max(erlang["held_out_log_likelihood"],
+                                                      regimes["held_out_log_likelihood"])  # it would choose geometric
 
 
 @pytest.fixture(scope="module")
 def learnt_by_mode(selection_by_mode):
     """The chosen HMM of each growth law, with its lives."""
     return {mode: (hmm, lives_of(mode, SEED)) for mode, (_, hmm) in selection_by_mode.items()}
-
-
-@pytest.mark.parametrize("mode, substates", [(MODE, 2), ("load-friction", 1)])
-def test_the_rul_log_score_chooses_erlang_sojourns_only_where_the_stress_has_no_memory(selection_by_mode, mode,
-                                                                                       substates):
-    """The AS log-likelihood prefers the geometric sojourns for both laws; the log score of the RUL predictions
-    on the validation lives sees the calibration: under unbounded stress the geometric sojourns' intervals are
-    too wide, under the bounded stress's memory the Erlang sojourns' too narrow."""
-    rows, chosen = selection_by_mode[mode]
-    assert [row["chosen"] for row in rows] == [k == substates for *_, k in SOJOURNS]
-    assert chosen.metadata["substates"] == substates
-    geometric, erlang = rows
-    assert erlang["validation_coverage"] < geometric["validation_coverage"]
-    assert geometric["held_out_log_likelihood"] > erlang["held_out_log_likelihood"]  # it would choose geometric
 
 
 @pytest.fixture(scope="module")
@@ -110,9 +115,9 @@ def scores_by_mode(learnt_by_mode):
 
 @pytest.mark.parametrize("mode", [MODE, "load-friction"])
 def test_the_97_percent_intervals_cover_95_to_99_percent_of_50_held_out_lives(scores_by_mode, mode):
-    """The issue's acceptance, over the (life, prediction time) pairs, for one seed and the choice between the
-    two sojourn shapes (the study chooses among all its candidates, over 5 seeds: 97.0 +- 1.7 % and
-    94.9 +- 0.5 %, results/prognostics)."""
+    """The issue's acceptance, over the (life, prediction time) pairs, for one seed and the choice among the
+    three structures (98.8 % here for the bounded law; the study chooses among all its candidates, over 5 seeds:
+    97.0 +- 1.7 % and 96.4 +- 2.0 %, results/prognostics)."""
     scores = scores_by_mode[mode]
     coverage = np.average([s.coverage for s in scores], weights=[s.predictions for s in scores])
     assert 0.95 <= coverage <= 0.99, coverage
@@ -122,7 +127,7 @@ def test_the_97_percent_intervals_cover_95_to_99_percent_of_50_held_out_lives(sc
     MODE,
     pytest.param("load-friction", marks=pytest.mark.xfail(strict=True, reason=(
         "not met: with the bounded stress's memory the remaining life at half-life is too uncertain for "
-        "+-20 %: 48 % of the lives pass here, 41 +- 11 % over 5 seeds, and the true chain passes for 9 %")))])
+        "+-20 %: 26 % of the lives pass here, 34 +- 8 % over 5 seeds, and the true chain passes for 9 %")))])
 def test_alpha_lambda_passes_for_most_of_50_held_out_lives(scores_by_mode, mode):
     """The issue's acceptance: alpha 0.2, beta 0.5, lambda 0.5."""
     assert np.mean([s.alpha_lambda for s in scores_by_mode[mode]]) > 0.5
@@ -202,15 +207,18 @@ def test_the_equal_time_segmentation_by_hand():
 def test_only_the_failed_state_shows_the_failure_value():
     from cosim.prognostics.baum_welch import _failure_observed
 
-    table = _failure_observed(np.array([[1.0, 1.0, 2.0], [3.0, 1.0, 0.0], [5.0, 5.0, 5.0]]))
+    table = _failure_observed(np.array([[1.0, 1.0, 2.0], [3.0, 1.0, 0.0], [5.0, 5.0, 5.0]]), np.arange(3) == 2)
     assert table == pytest.approx(np.array([[0.0, 1 / 3, 2 / 3], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]))
 
 
 @pytest.mark.parametrize("settings, message", [
-    ({"states": 1}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1 and substates >= 1"),
-    ({"max_jump": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1 and substates >= 1"),
-    ({"restarts": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1 and substates >= 1"),
-    ({"substates": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1 and substates >= 1"),
+    ({"states": 1}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1, substates >= 1 and regimes >= 1"),
+    ({"max_jump": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1, substates >= 1 and regimes >= 1"),
+    ({"restarts": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1, substates >= 1 and regimes >= 1"),
+    ({"substates": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1, substates >= 1 and regimes >= 1"),
+    ({"regimes": 0}, "an HMM needs >= 2 states, max_jump >= 1, restarts >= 1, substates >= 1 and regimes >= 1"),
+    ({"regimes": 2, "substates": 2}, "stress regimes combine with neither substates nor the homogeneous chain"),
+    ({"regimes": 2, "homogeneous": True}, "stress regimes combine with neither substates nor the homogeneous chain"),
     ({"emission": "poisson"}, "no emission model 'poisson' (the models are gaussian, categorical)"),
     ({"states": 12}, "every life must last at least 12 cycles to visit the 12 states"),
 ])

@@ -5,7 +5,7 @@ AS its observation, and the HMM learnt from 10 lives is judged against what the 
 
 For each seed, from lives each drawn with its own generator (training, validation and test sets apart):
 - model selection: on 10 validation lives, the held-out log-likelihood of the AS (per observation) of the
-  candidate emission models, state counts, jump widths and sojourn shapes (substates), and of the
+  candidate emission models, state counts, jump widths, sojourn shapes (substates) and stress regimes, and of the
   homogeneous-chain baseline, and the log score and the coverage of their RUL predictions;
 - per growth law, the HMM learnt from 10 lives that the validation lives' RUL log score chose among the
   candidates (the baseline apart): its expected cycles to failure against the true chain's, and on 50 test
@@ -53,13 +53,14 @@ TRAINING, VALIDATION, TEST = 10, 10, 50
 #: the modes share two growth laws, by their stress exposure (`FaultGrowth.for_mode`): one mode judges each
 LAWS = {"armature-wear": "unbounded stress (armature-wear, armature-short, bearing)",
         "load-friction": "bounded and unbounded stress (shaft-crack, load-friction)"}
-#: (emission, states, max_jump, homogeneous, substates): the candidates of the model selection, the last the
-#: homogeneous baseline (100 states, and 2 or 3 substates, only with 50 states and max_jump 2: each such fit
+#: (emission, states, max_jump, homogeneous, substates, regimes): the candidates of the model selection, the last
+#: the homogeneous baseline (100 states, 2 or 3 substates and 2 stress regimes only with 50 states: each such fit
 #: takes 10 to 40 s)
-CANDIDATES = tuple((e, k, b, False, 1) for e, k, b in
+CANDIDATES = tuple((e, k, b, False, 1, 1) for e, k, b in
                    [("gaussian", k, b) for k in (25, 50) for b in (1, 2, 3)]
                    + [("gaussian", 100, 2), ("categorical", 25, 2), ("categorical", 50, 2)]) \
-    + tuple(("gaussian", 50, 2, False, k) for k in (2, 3)) + (("gaussian", 50, 2, True, 1),)
+    + tuple(("gaussian", 50, 2, False, k, 1) for k in (2, 3)) + tuple(("gaussian", 50, b, False, 1, 2) for b in (2, 3)) \
+    + (("gaussian", 50, 2, True, 1, 1),)
 ALPHA, BETA, LAMBDA = 0.2, 0.5, 0.5
 #: prognoses are judged at every STRIDE-th cycle (the filters take every cycle's AS)
 STRIDE = 5
@@ -145,11 +146,12 @@ def model_selection(mode: str, seed: int,
     lives = lives_of(mode, seed)
     training = [life.adaptive_space for life in lives["training"]]
     rows, hmms = [], []
-    for emission, states, jump, homogeneous, substates in candidates:
-        hmm = fit_hmm(training, states, emission, jump, homogeneous, seed=seed, mode=mode, substates=substates)
+    for emission, states, jump, homogeneous, substates, regimes in candidates:
+        hmm = fit_hmm(training, states, emission, jump, homogeneous, seed=seed, mode=mode, substates=substates,
+                      regimes=regimes)
         scores = [score_life(life, lambda: ExactFilter(hmm)) for life in lives["validation"]]
         rows.append({"seed": seed, "mode": mode, "emission": emission, "states": states, "max_jump": jump,
-                     "homogeneous": homogeneous, "substates": substates,
+                     "homogeneous": homogeneous, "substates": substates, "regimes": regimes,
                      "held_out_log_likelihood": held_out_log_likelihood(hmm, lives["validation"]),
                      "rul_log_score": pooled(scores, "log_score"), "validation_coverage": pooled(scores, "coverage"),
                      "expected_life": hmm.expected_cycles_to_failure()})
@@ -167,7 +169,7 @@ def judge_mode(mode: str, seed: int, learnt: DegradationHmm) -> tuple[dict, list
     oracle = true_hmm(growth, NoisyAdaptiveSpace(), rho_ramp(growth))
     structure = {name: learnt.metadata[key] for name, key in
                  [("emission", "emission_model"), ("states", "levels"), ("max_jump", "max_jump"),
-                  ("substates", "substates")]}
+                  ("substates", "substates"), ("regimes", "regimes")]}
     summary = {"seed": seed, "mode": mode, **structure, "true_life": oracle.expected_cycles_to_failure(),
                "training_mean_life": float(np.mean([life.failure for life in lives["training"]])),
                "learnt_life": learnt.expected_cycles_to_failure()}
@@ -217,24 +219,24 @@ def report(selection: pd.DataFrame, summaries: pd.DataFrame, scores: pd.DataFram
              "The AS log-likelihood is per observation; the RUL log score (mean log probability of the true RUL) "
              "and the coverage of the 97 % interval are the exact filter's at every 5th cycle. Each seed's HMM is "
              "the candidate with the best RUL log score (the homogeneous baseline apart).", "",
-             "| mode | emission | states | max_jump | substates | chain | held-out AS log-likelihood | "
+             "| mode | emission | states | max_jump | substates | regimes | chain | held-out AS log-likelihood | "
              "RUL log score | validation coverage | expected life | chosen |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    keys = ["mode", "emission", "states", "max_jump", "substates", "homogeneous"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    keys = ["mode", "emission", "states", "max_jump", "substates", "regimes", "homogeneous"]
     for key, group in selection.groupby(keys, sort=False):
-        mode, emission, states, jump, substates, homogeneous = key
-        lines.append(f"| {mode} | {emission} | {states} | {jump} | {substates} | "
+        mode, emission, states, jump, substates, regimes, homogeneous = key
+        lines.append(f"| {mode} | {emission} | {states} | {jump} | {substates} | {regimes} | "
                      f"{'homogeneous' if homogeneous else 'free'} | {spread(group.held_out_log_likelihood)} | "
                      f"{spread(group.rul_log_score)} | {spread(100 * group.validation_coverage)} % | "
                      f"{spread(group.expected_life)} | {int(group.chosen.sum())} of {len(group)} seeds |")
     lines += ["", "## Expected cycles to failure: learnt from 10 lives against the true chain", "",
-              "| mode | chosen HMMs (emission, states, max_jump, substates: seeds) | true chain | "
+              "| mode | chosen HMMs (emission, states, max_jump, substates, regimes: seeds) | true chain | "
               "mean of the 10 training lives | learnt HMM | error of the HMM | within 10 % |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     summaries = summaries.assign(error=(summaries.learnt_life - summaries.true_life) / summaries.true_life)
     for mode, group in summaries.groupby("mode", sort=False):
-        chosen = group.groupby(["emission", "states", "max_jump", "substates"]).size()
-        structures = "; ".join(f"{e} {k} {b} {m}: {n}" for (e, k, b, m), n in chosen.items())
+        chosen = group.groupby(["emission", "states", "max_jump", "substates", "regimes"]).size()
+        structures = "; ".join(f"{e} {k} {b} {m} {r}: {n}" for (e, k, b, m, r), n in chosen.items())
         lines.append(f"| {mode} | {structures} | {group.true_life.iloc[0]:.1f} | {spread(group.training_mean_life)} | "
                      f"{spread(group.learnt_life)} | {spread(100 * group.error)} % | "
                      f"{int((group.error.abs() <= 0.10).sum())} of {len(group)} seeds |")
