@@ -351,10 +351,45 @@ def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_o
     assert model.means_[:, 0] == pytest.approx(np.repeat([50 * 3 / 3, 50 * 7 / 7, 50 * 11 / 11], 2), rel=1e-12)
 
 
+def test_the_initial_regimes_by_hand():
+    """max_jump 1, so a level's stay is 1 - 1 / (its cycles per life): 13, 4 and 5 cycles over 3 lives. Three
+    regimes leave a level 0.5, 1 and 1.5 times as often, at most with probability 0.95 (level 1's fastest would
+    be 1.125), start evenly and stay put with probability 0.98, leaving to either other regime with 0.01."""
+    model = _initial_model(LIVES, [np.array(s) for s in BY_LEVEL], 4, 1, 3, "gaussian", 1, False, np.arange(1, 101),
+                           5, 1.0)
+    leave = 1.0 - np.array([1 - 3 / 13, 1 - 3 / 4, 1 - 3 / 5])
+    move = np.minimum(leave[:, None] * np.array([0.5, 1.0, 1.5])[None, :], 0.95)
+    switch = np.full((3, 3), 0.01) + np.eye(3) * 0.97
+    assert move[1, 2] == 0.95 and isinstance(model, _TiedRegimesGaussianHMM) and "s" in model.params
+    assert model.transmat_ == pytest.approx(_regime_chain(switch, np.stack([1 - move, move], axis=-1)), rel=1e-12)
+    assert model.startprob_ == pytest.approx(np.r_[np.full(3, 1 / 3), np.zeros(9)], rel=1e-12)
+
+
+def test_a_regime_jump_past_the_failed_level_counts_once():
+    """Two transient levels, jumps of up to 2: from level 1 both jump 1 and jump 2 land on the failed level; its
+    count is jump 1's, and jump 2 keeps the prior alone (the likelihood only sees the sum)."""
+    model = _TiedRegimesGaussianHMM(6, covariance_type="diag", params="tmc", init_params="",
+                                    transmat_prior=TRANSITION_PRIOR)
+    model.max_jump, model.regimes, model.level = 2, 2, np.repeat(np.arange(3), 2)
+    model.startprob_, model.transmat_ = np.eye(6)[0], np.eye(6)
+    model.means_, model.covars_ = np.ones((6, 1)), np.ones((6, 1))
+    trans = np.zeros((6, 6))
+    trans[2, 2], trans[2, 4], trans[3, 5] = 3.0, 1.0, 2.0
+    model._do_mstep({"nobs": 1, "start": np.eye(6)[0], "trans": trans, "post": np.ones(6), "obs": np.ones((6, 1)),
+                     "obs**2": np.ones((6, 1))})
+    prior = TRANSITION_PRIOR - 1
+    slow = np.array([3.0, 1.0, 0.0]) + prior  # level 1, new regime 0: jumps 0, 1, 2
+    switch = np.array([[4.0, 0.0], [0.0, 2.0]]) + prior
+    assert model.transmat_[2, 4] == pytest.approx(switch[0, 0] / switch[0].sum() * slow[1:].sum() / slow.sum(),
+                                                  rel=1e-12)
+    assert model.transmat_[2, 2] == pytest.approx(switch[0, 0] / switch[0].sum() * slow[0] / slow.sum(), rel=1e-12)
+
+
 def test_learnt_regimes_keep_the_factored_chain_the_level_emissions_and_the_failure():
     hmm = fit_hmm(LIVES, states=3, max_jump=1, regimes=2, restarts=1, n_iter=5)
     assert hmm.states == 6 and hmm.ds_of_state.tolist() == [0, 0, 1, 1, 2, 2] and hmm.metadata["regimes"] == 2
     assert hmm.failed.tolist() == [False] * 4 + [True] * 2 and np.all(hmm.startprob[2:] == 0)
+    assert abs(hmm.startprob[0] - 0.5) > 0.01  # EM learns the start regime's law
     assert np.array_equal(hmm.emission[0], hmm.emission[1]) and np.array_equal(hmm.emission[2], hmm.emission[3])
     assert hmm.emission[:4, 0].tolist() == [0.0] * 4 and hmm.emission[4:, 0].tolist() == [1.0, 1.0]
     t = hmm.transmat
