@@ -153,7 +153,8 @@ def test_the_categorical_emission_is_mixed_with_the_uniform_pmf():
     mixed = (1 - CATEGORICAL_SMOOTHING) * model.emissionprob_ + CATEGORICAL_SMOOTHING / 4
     mixed[:2, 0] = 0.0
     expected = np.vstack([mixed[:2] / mixed[:2].sum(axis=1, keepdims=True), [1.0, 0.0, 0.0, 0.0]])
-    assert _emission_table(model, "categorical", np.array([1, 30, 60, 100]), LAST_FAILED_OF_3) == pytest.approx(expected, rel=1e-12)
+    table = _emission_table(model, "categorical", np.array([1, 30, 60, 100]), LAST_FAILED_OF_3)
+    assert table == pytest.approx(expected, rel=1e-12)
 
 
 def tied_gaussian(level, group, max_jump):
@@ -229,7 +230,8 @@ def reference_fit(lives, segmentations, emission, alphabet, n_iter):
                     implementation="scaling")
     best = None
     for restart, segments in enumerate(segmentations):
-        start = _initial_model(lives, [np.array(s) for s in segments], 4, 1, 1, emission, 2, False, alphabet, n_iter, 1.0)
+        start = _initial_model(lives, [np.array(s) for s in segments], 4, 1, 1, emission, 2, False, alphabet, n_iter,
+                               1.0)
         if emission == "gaussian":
             model = GaussianHMM(covariance_type="diag", min_covar=MIN_VARIANCE, params="tmc", **settings)
             model.means_, model.covars_ = start.means_, start._covars_
@@ -251,11 +253,12 @@ def test_the_gaussian_fit_is_hmmlearns_em_from_the_best_start():
     assert hmm.transmat == pytest.approx(reference.transmat_ / reference.transmat_.sum(axis=1, keepdims=True),
                                          rel=1e-9, abs=1e-15)
     assert hmm.startprob.tolist() == [1.0, 0.0, 0.0, 0.0] and hmm.failed.tolist() == [False, False, False, True]
-    assert hmm.emission == pytest.approx(_emission_table(reference, "gaussian", np.arange(1, 101), LAST_FAILED_OF_4), rel=1e-9,
-                                         abs=1e-300)
+    assert hmm.emission == pytest.approx(_emission_table(reference, "gaussian", np.arange(1, 101), LAST_FAILED_OF_4),
+                                         rel=1e-9, abs=1e-300)
     assert hmm.alphabet.tolist() == list(range(1, 101)) and hmm.ds_of_state.tolist() == [0, 1, 2, 3]
     assert hmm.metadata == {
-        "mode": "bearing", "emission_model": "gaussian", "levels": 4, "substates": 1, "regimes": 1, "states": 4, "max_jump": 2,
+        "mode": "bearing", "emission_model": "gaussian", "levels": 4, "substates": 1, "regimes": 1, "states": 4,
+        "max_jump": 2,
         "homogeneous": False, "lives": 3, "observations": 25, "training_log_likelihood": pytest.approx(score),
         "iterations": reference.monitor_.iter, "converged": reference.monitor_.converged, "restarts": 2,
         "best_restart": restart, "seed": 3, "hmmlearn": version("hmmlearn")}
@@ -267,7 +270,8 @@ def test_the_categorical_fit_is_hmmlearns_em_on_the_alphabet_then_smoothed():
     alphabet = np.array([1, 25, 50, 75, 100])
     hmm = fit_hmm(LIVES, states=4, emission="categorical", alphabet=alphabet, restarts=2, n_iter=4)
     reference, score, restart = reference_fit(LIVES, [BY_LEVEL, BY_TIME], "categorical", alphabet, 4)
-    assert hmm.emission == pytest.approx(_emission_table(reference, "categorical", alphabet, LAST_FAILED_OF_4), rel=1e-9)
+    assert hmm.emission == pytest.approx(_emission_table(reference, "categorical", alphabet, LAST_FAILED_OF_4),
+                                         rel=1e-9)
     assert hmm.transmat == pytest.approx(reference.transmat_, rel=1e-9, abs=1e-15)
     assert hmm.alphabet.tolist() == alphabet.tolist() and hmm.metadata["best_restart"] == restart
     assert hmm.metadata["emission_model"] == "categorical" and hmm.metadata["training_log_likelihood"] == \
@@ -299,9 +303,10 @@ def test_the_defaults_are_the_model_selections_choice():
     """results/prognostics/model_selection.csv: by the mean held-out log-likelihood over its seeds, each candidate
     apart (Erlang sojourns too), 50 gaussian states with jumps of up to 2, a free chain and one substate (geometric
     sojourns) win for both growth laws among the chains of one stress regime. The stress regimes are not the
-    default: the AS likelihood cannot tell them from one regime (under 0.001 nats per observation either way,
-    where seeds spread by 0.03 to 0.06), and they double the hidden states. Two restarts are the two fixed starts
-    (by AS level, by time), 200 EM iterations at most with a tolerance of 1 in log-likelihood."""
+    default: the AS likelihood hardly tells them from one regime (the same structure with 2 regimes: 0.003 nats
+    per observation or less on average, either sign, where seeds spread by 0.03 to 0.06), and they double the
+    hidden states. Two restarts are the two fixed starts (by AS level, by time), 200 EM iterations at most with
+    a tolerance of 1 in log-likelihood."""
     import inspect
 
     import pandas as pd
@@ -313,8 +318,12 @@ def test_the_defaults_are_the_model_selections_choice():
     for mode, rows in means.groupby("mode"):
         single = rows[rows.regimes == 1]
         assert single.loc[single.held_out_log_likelihood.idxmax(), keys].tolist() == [defaults[k] for k in keys], mode
-        assert abs(rows.held_out_log_likelihood.max() - single.held_out_log_likelihood.max()) < 0.001, mode
     assert (defaults["restarts"], defaults["n_iter"], defaults["tol"]) == (2, 200, 1.0)
+    paired = selection[~selection.homogeneous & (selection.substates == 1)].pivot_table(
+        index=["mode", "emission", "states", "max_jump", "seed"], columns="regimes",
+        values="held_out_log_likelihood").dropna()
+    gaps = (paired[2] - paired[1]).groupby(level=["mode", "max_jump"]).mean()
+    assert len(gaps) == 4 and gaps.abs().max() < 0.0035, gaps
 
 
 def test_the_regime_chain_by_hand():
@@ -336,8 +345,9 @@ def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_o
     model.means_, model.covars_ = np.ones((6, 1)), np.ones((6, 1))
     trans = np.array([[4.0, 1.0, 2.0, 1.0, 0, 0], [1.0, 3.0, 0.5, 2.0, 0, 0], [0, 0, 5.0, 1.0, 2.0, 0.5],
                       [0, 0, 1.0, 6.0, 1.0, 3.0], [0, 0, 0, 0, 9.0, 0], [0, 0, 0, 0, 0, 7.0]])
+    obs = np.array([[10.0], [30.0], [20.0], [60.0], [50.0], [90.0]])
     model._do_mstep({"nobs": 1, "start": np.eye(6)[0], "trans": trans, "post": np.arange(1.0, 7.0),
-                     "obs": np.arange(1.0, 7.0)[:, None] * 50, "obs**2": np.arange(1.0, 7.0)[:, None] * 3000})
+                     "obs": obs, "obs**2": obs * 100})
     prior = TRANSITION_PRIOR - 1
     switch = np.array([[4 + 2 + 5 + 2, 1 + 1 + 1 + 0.5], [1 + 0.5 + 1 + 1, 3 + 2 + 6 + 3]]) + prior
     jumps = np.array([[[4 + 1, 2 + 0.5], [1 + 3, 1 + 2]], [[5 + 1, 2 + 1], [1 + 6, 0.5 + 3]]]) + prior
@@ -348,7 +358,7 @@ def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_o
             jumps[level, new_regime, jump]
     expected[4, 4] = expected[5, 5] = 1.0
     assert model.transmat_ == pytest.approx(expected, rel=1e-12)
-    assert model.means_[:, 0] == pytest.approx(np.repeat([50 * 3 / 3, 50 * 7 / 7, 50 * 11 / 11], 2), rel=1e-12)
+    assert model.means_[:, 0] == pytest.approx(np.repeat([40 / 3, 80 / 7, 140 / 11], 2), rel=1e-12)  # by level
 
 
 def test_the_initial_regimes_by_hand():

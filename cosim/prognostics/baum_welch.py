@@ -1,10 +1,12 @@
 """The degradation HMM learnt from run-to-failure AS sequences by Baum-Welch (hmmlearn), as the paper does.
 
 Structure: left-right, as faults never heal (Eq. 16): start in state 0, from state i only to i .. i + max_jump
-(clipped at the last state), and the last state is the failure, absorbing. hmmlearn's EM keeps the zeros of
-the initial transition matrix, so the structure survives learning. Every life ends at its failure, and the
-failure is observed: AS = 1 is the paper's definition of it, so the failed state shows AS = 1 and only it does
-(in the learnt tables; without it EM may end the lives in a transient state that it makes absorbing).
+(clipped at the last state), and the last state is the failure, absorbing (with stress regimes, below, each
+level is several states: the life starts in one of level 0's and the failed level's all absorb). hmmlearn's
+EM keeps the zeros of the initial transition matrix, so the structure survives learning. Every life ends at
+its failure, and the failure is observed: AS = 1 is the paper's definition of it, so the failed states show
+AS = 1 and only they do (in the learnt tables; without it EM may end the lives in a transient state that it
+makes absorbing).
 
 Emission models (the free 100 x 100 table of a 100-state HMM has more parameters than 10 lives have cycles):
 - "gaussian": one normal density per state (two parameters each), learnt by hmmlearn's GaussianHMM and then
@@ -66,8 +68,9 @@ GAUSSIAN_FLOOR = 1e-12
 TRANSITION_PRIOR = 1.0 + 1e-3
 #: the variance floor of a gaussian emission (AS units squared): a state that only ever showed one value
 MIN_VARIANCE = 0.01
-#: the initial guess of the stress regimes: each stays with this probability a cycle, and their paces (how much
-#: sooner than the segmentation's average they leave a level) run evenly over this range, slowest first
+#: the initial guess of the stress regimes: each stays with this probability a cycle, and their paces (the
+#: factor on the probability of leaving a level that the segmentation gives) run evenly over this range,
+#: slowest first
 INITIAL_REGIME_STAY = 0.98
 INITIAL_REGIME_PACE = (0.5, 1.5)
 
@@ -198,7 +201,7 @@ def _initial_model(sequences, segments, states, substates, regimes, emission, ma
         counts = np.zeros((states, len(alphabet)))
         np.add.at(counts, (state, symbols(values, alphabet)), 1.0)
         model.emissionprob_ = _failure_observed(counts + 1.0, np.arange(states) == states - 1)[level]
-    model.startprob_ = np.where(np.arange(len(level)) < regimes, 1.0 / regimes, 0.0)  # level 0, sub-state 0
+    model.startprob_ = np.where(np.arange(len(level)) < regimes, 1.0 / regimes, 0.0)  # level 0's first state(s)
     model.max_jump, model.level = max_jump, level
     if regimes > 1:
         model.regimes = regimes
@@ -216,7 +219,7 @@ def _initial_switch(regimes: int) -> np.ndarray:
 
 
 def _initial_regime_jumps(stay: np.ndarray, regimes: int, max_jump: int) -> np.ndarray:
-    """[level, regime, jump]: each regime's move probability the level's scaled by its pace (EM needs the
+    """[level, new regime, jump]: each regime's move probability the level's scaled by its pace (EM needs the
     regimes apart to tell them apart), shared by the jumps 1 .. max_jump."""
     pace = np.linspace(*INITIAL_REGIME_PACE, regimes)
     move = np.minimum((1.0 - stay)[:, None] * pace[None, :], 0.95)

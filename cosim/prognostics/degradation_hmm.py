@@ -3,8 +3,9 @@
 Whatever learnt it (Baum-Welch in `baum_welch.py`) or wherever it came from (the true chain of a synthetic
 fault growth, for the oracle), the filters need the same five things: the start law, the transition matrix,
 the emission pmf of each state over the AS values the model knows (its `alphabet`), which states are failed
-(absorbing), and the DS each state stands for (its index for a learnt model; several states share a DS in a
-joint (DS, stress walk) chain). An AS value between two alphabet values counts as the nearer one.
+(absorbing), and the DS each state stands for (its level for a learnt model, several states a level with
+substates or stress regimes; several states share a DS in the true joint (DS, stress walk) chain too). An AS
+value between two alphabet values counts as the nearer one.
 """
 
 from __future__ import annotations

@@ -59,8 +59,8 @@ LAWS = {"armature-wear": "unbounded stress (armature-wear, armature-short, beari
 CANDIDATES = tuple((e, k, b, False, 1, 1) for e, k, b in
                    [("gaussian", k, b) for k in (25, 50) for b in (1, 2, 3)]
                    + [("gaussian", 100, 2), ("categorical", 25, 2), ("categorical", 50, 2)]) \
-    + tuple(("gaussian", 50, 2, False, k, 1) for k in (2, 3)) + tuple(("gaussian", 50, b, False, 1, 2) for b in (2, 3)) \
-    + (("gaussian", 50, 2, True, 1, 1),)
+    + tuple(("gaussian", 50, 2, False, k, 1) for k in (2, 3)) \
+    + tuple(("gaussian", 50, b, False, 1, 2) for b in (2, 3)) + (("gaussian", 50, 2, True, 1, 1),)
 ALPHA, BETA, LAMBDA = 0.2, 0.5, 0.5
 #: prognoses are judged at every STRIDE-th cycle (the filters take every cycle's AS)
 STRIDE = 5
