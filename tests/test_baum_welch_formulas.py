@@ -373,6 +373,11 @@ def test_the_initial_regimes_by_hand():
     assert move[1, 2] == 0.95 and isinstance(model, _TiedRegimesGaussianHMM) and "s" in model.params
     assert model.transmat_ == pytest.approx(_regime_chain(switch, np.stack([1 - move, move], axis=-1)), rel=1e-12)
     assert model.startprob_ == pytest.approx(np.r_[np.full(3, 1 / 3), np.zeros(9)], rel=1e-12)
+    wider = _initial_model(LIVES, [np.array(s) for s in BY_LEVEL], 4, 1, 2, "gaussian", 2, False, np.arange(1, 101),
+                           5, 1.0)  # two regimes, jumps of 1 and 2 sharing the move: a mean jump of 1.5
+    move = (1.0 - np.array([1 - 2 / 13, 1 - 2 / 4, 1 - 2 / 5]))[:, None] * np.array([0.5, 1.5])[None, :]
+    jumps = np.stack([1 - move, move / 2, move / 2], axis=-1)
+    assert wider.transmat_ == pytest.approx(_regime_chain(np.array([[0.98, 0.02], [0.02, 0.98]]), jumps), rel=1e-12)
 
 
 def test_a_regime_jump_past_the_failed_level_counts_once():
