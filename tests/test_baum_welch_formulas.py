@@ -336,13 +336,20 @@ def test_the_regime_chain_by_hand():
     assert clipped[0] == pytest.approx(np.array([0.45, 0.02, 0.45, 0.08]), rel=1e-12)
 
 
-def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_old_regime():
-    """States (level, regime) = 0: (0, 0), 1: (0, 1), 2: (1, 0), 3: (1, 1), 4 and 5 failed; max_jump 1."""
+def regime_gaussian(max_jump):
+    """A gaussian HMM of 2 transient levels and the failed one, 2 stress regimes each, ready for one M-step:
+    states (level, regime) = 0: (0, 0), 1: (0, 1), 2: (1, 0), 3: (1, 1), 4 and 5 failed."""
     model = _TiedRegimesGaussianHMM(6, covariance_type="diag", params="tmc", init_params="",
                                     transmat_prior=TRANSITION_PRIOR)
-    model.max_jump, model.regimes, model.level = 1, 2, np.repeat(np.arange(3), 2)
+    model.max_jump, model.regimes, model.level = max_jump, 2, np.repeat(np.arange(3), 2)
     model.startprob_, model.transmat_ = np.eye(6)[0], np.eye(6)
     model.means_, model.covars_ = np.ones((6, 1)), np.ones((6, 1))
+    return model
+
+
+def test_the_regime_m_step_pools_the_switch_over_levels_and_the_jumps_over_the_old_regime():
+    """The states of `regime_gaussian`, max_jump 1."""
+    model = regime_gaussian(max_jump=1)
     trans = np.array([[4.0, 1.0, 2.0, 1.0, 0, 0], [1.0, 3.0, 0.5, 2.0, 0, 0], [0, 0, 5.0, 1.0, 2.0, 0.5],
                       [0, 0, 1.0, 6.0, 1.0, 3.0], [0, 0, 0, 0, 9.0, 0], [0, 0, 0, 0, 0, 7.0]])
     obs = np.array([[10.0], [30.0], [20.0], [60.0], [50.0], [90.0]])
@@ -383,11 +390,7 @@ def test_the_initial_regimes_by_hand():
 def test_a_regime_jump_past_the_failed_level_counts_once():
     """Two transient levels, jumps of up to 2: from level 1 both jump 1 and jump 2 land on the failed level; its
     count is jump 1's, and jump 2 keeps the prior alone (the likelihood only sees the sum)."""
-    model = _TiedRegimesGaussianHMM(6, covariance_type="diag", params="tmc", init_params="",
-                                    transmat_prior=TRANSITION_PRIOR)
-    model.max_jump, model.regimes, model.level = 2, 2, np.repeat(np.arange(3), 2)
-    model.startprob_, model.transmat_ = np.eye(6)[0], np.eye(6)
-    model.means_, model.covars_ = np.ones((6, 1)), np.ones((6, 1))
+    model = regime_gaussian(max_jump=2)
     trans = np.zeros((6, 6))
     trans[2, 2], trans[2, 4], trans[3, 5] = 3.0, 1.0, 2.0
     model._do_mstep({"nobs": 1, "start": np.eye(6)[0], "trans": trans, "post": np.ones(6), "obs": np.ones((6, 1)),
