@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.diagnosis.model_file import load_model
+from cosim.diagnosis.votes import VoteAverage
 from cosim.errors import CosimError
 from cosim.faults.fmea import mode_of_class
 from cosim.slaves.base import Causality
@@ -37,17 +38,16 @@ class FaultDiagnosis(PythonSlave):
     def __init__(self, name: str, **parameters):
         super().__init__(name, **parameters)
         p = self.parameters
-        self.min_probability = p.min_probability
         try:
             self.forest, self.definition, _ = load_model(p.model)
         except CosimError as error:
             raise self.fail("model", str(error)) from None
-        self.every, self.after, self.average_of = p.every, p.after, p.average_of
+        self.every, self.after = p.every, p.after
+        self.votes = VoteAverage(self.forest.classes_, p.average_of, p.min_probability)
         self._features = [self.declare(n, Causality.INPUT, description="feature of the identified model")
                           for n in self.definition.names]
         self._class = self.declare("class", Causality.OUTPUT, description="diagnosed class of Table 5")
         self._probability = self.declare("probability", Causality.OUTPUT, description="its share of the votes")
-        self._recent: list[np.ndarray] = []
         self._next = self.after
         self._named: list[tuple[float, int]] = []  # (time, class) at every change of the diagnosed class
 
@@ -59,14 +59,10 @@ class FaultDiagnosis(PythonSlave):
         features = self.values[self._features]
         if not np.all(np.isfinite(features)):
             return  # a model that is not there yet says nothing
-        probabilities = self.forest.predict_proba(features.reshape(1, -1))[0]
-        self._recent = (self._recent + [probabilities])[-self.average_of:]
-        mean = np.mean(self._recent, axis=0)
-        best = int(np.argmax(mean))
-        decided = self.forest.classes_[best] if mean[best] >= self.min_probability else 0
-        self.values[[self._class, self._probability]] = [decided, mean[best]]
+        decided, share = self.votes.decide(self.forest.predict_proba(features.reshape(1, -1))[0])
+        self.values[[self._class, self._probability]] = [decided, share]
         if not self._named or self._named[-1][1] != decided:
-            self._named.append((end, int(decided)))
+            self._named.append((end, decided))
 
     def summary(self) -> str | None:
         if not self._named:
