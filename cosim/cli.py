@@ -285,6 +285,8 @@ def _diagnose(args: argparse.Namespace) -> int:
     from cosim.studies.diagnosis import diagnose
 
     started = time.perf_counter()
+    if args.online:
+        return _online_diagnosis(args, started)
     campaigns = {k: tuple(v) for k, v in (("train_campaigns", args.train), ("test_campaigns", args.test)) if v}
     setting = "closed-loop" if args.closed_loop else "open-loop"
     out = args.out or Path("out") / ("diagnosis-closed-loop" if args.closed_loop else "diagnosis")
@@ -327,6 +329,20 @@ def _lifetime(args: argparse.Namespace) -> int:
         print(f"online RUL of seed {prognosis.life.seed}: the 97 % band covers the true RUL in "
               f"{prognosis.coverage:.0%} of its {len(prognosis.times)} cycles")
     print(f"lifetime: wrote {', '.join(str(f) for f in study.files)} in {time.perf_counter() - started:.0f} s")
+    return 0
+
+
+def _online_diagnosis(args: argparse.Namespace, started: float) -> int:
+    from cosim.studies.online_diagnosis import online_study
+
+    for option in ("closed_loop", "train", "test", "from_tables"):
+        if getattr(args, option):
+            raise CosimError(f"--online: cannot be combined with --{option.replace('_', '-')}")
+    study = online_study(args.out or Path("out") / "diagnosis-online", workers=args.workers,
+                         scheduler=args.scheduler, progress=not args.no_progress)
+    print(f"online diagnosis: chosen {study.chosen} (the scenario applies {study.scenario_rule}); the replay "
+          f"agrees with the slave in {100 * study.agreement:.1f} % of the seconds; wrote "
+          f"{', '.join(str(f) for f in study.files)} in {time.perf_counter() - started:.1f} s")
     return 0
 
 
@@ -499,6 +515,12 @@ def parser() -> argparse.ArgumentParser:
                                "adaptive FLC and its own identified model, without excitation (default campaigns "
                                "scenarios/campaigns/diagnosis-*-closed-loop.toml, default DIR "
                                "./out/diagnosis-closed-loop); the model the lifetime scenario diagnoses with")
+    diagnose.add_argument("--online", action="store_true",
+                          help="choose the online diagnosis's averaging rule instead: run "
+                               "scenarios/fault-diagnosis.toml with mild faults and healthy "
+                               "(scenarios/campaigns/online-diagnosis-*.toml), replay the saved forest of "
+                               "results/diagnosis with every rule, choose on seeds 6-15, report seeds 1-5 "
+                               "(default DIR ./out/diagnosis-online)")
     diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN", action="append",
                           help="a training campaign, repeatable (default: scenarios/campaigns/diagnosis-train.toml "
                                "and diagnosis-train-envelope.toml; with --closed-loop "

@@ -1,0 +1,195 @@
+"""The online diagnosis's averaging rule, chosen by replaying the forest on recorded runs.
+
+The fault-diagnosis slave names a class from the mean of its last `average_of` classifications when that
+class holds `min_probability` of the votes (`cosim/diagnosis/votes.py`). Fewer classifications and a lower
+share name a fault sooner and a wrong class more often. The rule is chosen by running
+`scenarios/fault-diagnosis.toml` once per seed (the campaigns `online-diagnosis-*.toml`: mild armature wear
+and mild load friction on seeds 1-15, a healthy plant at 198, 220 and 231 V on seeds 6-9), then applying the
+saved forest to every recorded second of the identified model and deciding with every rule of RULES. The
+identified model does not depend on the rule, so one run serves them all. The rule is chosen on the tuning
+seeds (TUNING) and reported on the others, by the same scenario's slave: the replay of the scenario's own
+rule is checked against the class the slave recorded.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cosim.campaign import run_campaign
+from cosim.diagnosis.model_file import load_model
+from cosim.diagnosis.votes import UNDECIDED, VoteAverage
+from cosim.errors import CosimError
+from cosim.scenario import load_scenario
+
+CAMPAIGNS = Path(__file__).resolve().parents[2] / "scenarios" / "campaigns"
+RUNS = tuple(CAMPAIGNS / f"online-diagnosis-{kind}.toml" for kind in ("armature-wear", "load-friction", "healthy"))
+SCENARIO = "fault-diagnosis"
+RULES = tuple(itertools.product((1, 2, 3, 5, 7, 10, 15), (0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9)))
+TUNING = range(6, 16)  # the seeds that choose; the others only report
+HEALTHY = 1
+WITHIN = 60.0  # s: the issue's bound on naming a mild fault
+HOLD = 0.9  # a named fault stays named in this share of the seconds after (on average): no flicker
+
+
+@dataclass(frozen=True)
+class Rule:
+    average_of: int
+    min_probability: float
+
+    def __str__(self) -> str:
+        return f"the last {self.average_of}, {100 * self.min_probability:g} %"
+
+
+def replay(probabilities: np.ndarray, classes, rule: Rule) -> np.ndarray:
+    """The classes the slave would name, one per row of forest probabilities, deciding by `rule`."""
+    votes = VoteAverage(classes, rule.average_of, rule.min_probability)
+    return np.array([votes.decide(row)[0] for row in probabilities], dtype=int)
+
+
+def judge(times: np.ndarray, truth: np.ndarray, named: np.ndarray) -> dict:
+    """How one run's named classes follow its true class: the first naming of the fault after it happened
+    (seconds, inf for never), the seconds a wrong fault class was named before and after that naming, the
+    share of the seconds from that naming on in which the fault is named (`held`: not a wrong class, nor
+    healthy or undecided), and the seconds a fault was named on the healthy plant (a false alarm)."""
+    faulty = truth != HEALTHY
+    alarm = (named != UNDECIDED) & (named != HEALTHY)
+    false_alarm = int(np.sum(alarm & ~faulty))
+    if not faulty.any():
+        return {"fault": None, "named_after": np.nan, "wrong_before": 0, "wrong_after": 0, "held": np.nan,
+                "false_alarm": false_alarm}
+    fault = int(truth[faulty][0])
+    right = np.flatnonzero(faulty & (named == fault))
+    first = float(times[right[0]]) if len(right) else np.inf
+    wrong = faulty & alarm & (named != fault)
+    return {"fault": fault, "named_after": first - float(times[faulty][0]),
+            "wrong_before": int(np.sum(wrong & (times < first))), "wrong_after": int(np.sum(wrong & (times >= first))),
+            "held": float(np.mean(named[faulty & (times >= first)] == fault)) if len(right) else 0.0,
+            "false_alarm": false_alarm}
+
+
+def scan(runs: pd.DataFrame, forest, definition, after: float) -> pd.DataFrame:
+    """A row per rule and run: its campaign, point and seed and `judge`'s figures, from `after` on (the
+    slave's first classification)."""
+    rows = []
+    for (source, point), run in runs.groupby(["campaign", "point"], sort=False):
+        run = run[run["time"] >= after - 1e-9]
+        probabilities = forest.predict_proba(definition.matrix(run))
+        times, truth = run["time"].to_numpy(), run["fault.class"].to_numpy(dtype=int)
+        base = {"campaign": source, "point": point, "seed": int(run["seed"].iloc[0])}
+        for average_of, min_probability in RULES:
+            rule = Rule(average_of, min_probability)
+            rows.append({**base, "average_of": average_of, "min_probability": min_probability,
+                         **judge(times, truth, replay(probabilities, forest.classes_, rule))})
+    return pd.DataFrame(rows)
+
+
+def choose(table: pd.DataFrame) -> Rule:
+    """On the tuning seeds: no false alarm, then the most faults named within WITHIN, then a named fault held
+    for HOLD of the time after, then the fewest seconds of a wrong class, then the soonest worst naming; the
+    first among equals (the fewest classifications, the lowest share)."""
+    tuning = table[table["seed"].isin(TUNING)]
+    summary = tuning.groupby(["average_of", "min_probability"]).apply(lambda g: pd.Series({
+        "false_alarm": g["false_alarm"].sum(),
+        "missed": (g["fault"].notna() & ~(g["named_after"] <= WITHIN)).sum(),
+        "flickers": g["held"].mean() < HOLD,
+        "wrong": (g["wrong_before"] + g["wrong_after"]).sum(),
+        "worst": g.loc[g["fault"].notna(), "named_after"].max()}), include_groups=False)
+    best = summary.sort_values(["false_alarm", "missed", "flickers", "wrong", "worst"], kind="stable").index[0]
+    return Rule(int(best[0]), float(best[1]))
+
+
+@dataclass
+class OnlineStudy:
+    table: pd.DataFrame  # scan's rows
+    chosen: Rule
+    scenario_rule: Rule  # the rule fault-diagnosis.toml applies
+    agreement: float  # share of the seconds in which the replay of the scenario's rule names the slave's class
+    files: list[Path] = field(default_factory=list)
+
+
+def online_study(out_dir: str | Path, workers: int | None = None, scheduler=None,
+                 progress: bool = True) -> OnlineStudy:
+    """Run (or resume) the online campaigns into `out_dir`, replay every rule, choose one and write the
+    scan (`scan.csv`) and the report (`online.md`)."""
+    out_dir = Path(out_dir)
+    tables = []
+    for campaign in RUNS:
+        result = run_campaign(campaign, out_dir / campaign.stem, workers, scheduler, progress)
+        if result.failed:
+            raise CosimError(f"{result.failed} points of the {campaign.stem} campaign failed; see {result.csv_path}")
+        tables.append(result.table.assign(campaign=campaign.stem.removeprefix("online-diagnosis-")))
+    runs = pd.concat(tables, ignore_index=True)
+    slave = load_scenario(SCENARIO).slaves["diagnosis"]
+    forest, definition, _ = load_model(slave.parameters.model)
+    table = scan(runs, forest, definition, slave.parameters.after)
+    scenario_rule = Rule(slave.parameters.average_of, slave.parameters.min_probability)
+    study = OnlineStudy(table, choose(table), scenario_rule, _agreement(runs, forest, definition, slave, scenario_rule))
+    table.to_csv(out_dir / "scan.csv", index=False)
+    (out_dir / "online.md").write_text(_markdown(study))
+    study.files += [out_dir / "scan.csv", out_dir / "online.md"]
+    return study
+
+
+def _agreement(runs: pd.DataFrame, forest, definition, slave, rule: Rule) -> float:
+    """How often the replay of `rule` names the class the slave named in the same second."""
+    same = []
+    for _, run in runs.groupby(["campaign", "point"], sort=False):
+        run = run[run["time"] >= slave.parameters.after - 1e-9]
+        named = replay(forest.predict_proba(definition.matrix(run)), forest.classes_, rule)
+        same.append(named == run["diagnosis.class"].to_numpy(dtype=int))
+    return float(np.mean(np.concatenate(same)))
+
+
+def _summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per rule and campaign: the runs, the faults named within WITHIN, the worst naming, the wrong-class
+    seconds, the mean share held and the false-alarm seconds."""
+    return table.groupby(["average_of", "min_probability", "campaign"], sort=False).apply(lambda g: pd.Series({
+        "runs": len(g), "within": int((g["named_after"] <= WITHIN).sum()), "worst": g["named_after"].max(),
+        "wrong": int((g["wrong_before"] + g["wrong_after"]).sum()), "held": g["held"].mean(),
+        "false_alarm": int(g["false_alarm"].sum())}),
+        include_groups=False).reset_index()
+
+
+def _seconds(value: float) -> str:
+    return "never" if not np.isfinite(value) else f"{value:.0f}"
+
+
+def _markdown(study: OnlineStudy) -> str:
+    table = study.table
+    tuning = _summary(table[table["seed"].isin(TUNING)])
+    lines = ["# Online diagnosis: the averaging rule", "",
+             "Written by `cosim diagnose --online`. The saved forest of `results/diagnosis/` replayed on every "
+             "recorded second of `scenarios/fault-diagnosis.toml` (mild faults at 180 s; a healthy plant at 198, "
+             "220 and 231 V; diagnosed from 120 s to 600 s), deciding with each rule. The tuning seeds "
+             f"({TUNING.start}-{TUNING.stop - 1}) choose: no false alarm, then the most faults named within "
+             f"{WITHIN:g} s, then a named fault held (named, not undecided nor another class) in {100 * HOLD:g} % "
+             "of the seconds after its first naming, on average, then the fewest seconds of a wrong class, then "
+             "the soonest worst naming.", "",
+             f"**Chosen: {study.chosen}.** The scenario applies {study.scenario_rule}"
+             + (" (the same)." if study.chosen == study.scenario_rule else
+                " (another: set `average_of` and `min_probability` in `scenarios/fault-diagnosis.toml`).")
+             + f" The replay of the scenario's rule names the class the slave named in {100 * study.agreement:.1f} % "
+               "of the seconds.", "",
+             "## Reported seeds, the chosen rule", "",
+             "| fault | seed | named after (s) | wrong class before (s) | wrong class after (s) | held |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    chosen = table[(table["average_of"] == study.chosen.average_of)
+                   & (table["min_probability"] == study.chosen.min_probability) & ~table["seed"].isin(TUNING)]
+    for _, row in chosen[chosen["fault"].notna()].iterrows():
+        lines.append(f"| {row['campaign']} ({row['fault']:.0f}) | {row['seed']} | {_seconds(row['named_after'])} | "
+                     f"{row['wrong_before']} | {row['wrong_after']} | {100 * row['held']:.0f} % |")
+    lines += ["", "## The scan, on the tuning seeds", "",
+              "| last | share | armature wear within 60 s | worst (s) | wrong (s) | held | load friction within 60 s | "
+              "worst (s) | wrong (s) | held | false alarms, healthy (s) |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for (average_of, share), rule in tuning.groupby(["average_of", "min_probability"], sort=False):
+        by = rule.set_index("campaign")
+        cells = [f"{by.loc[c, 'within']:.0f} of {by.loc[c, 'runs']:.0f} | {_seconds(by.loc[c, 'worst'])} | "
+                 f"{by.loc[c, 'wrong']:.0f} | {100 * by.loc[c, 'held']:.0f} %" for c in ("armature-wear", "load-friction")]
+        lines.append(f"| {average_of} | {100 * share:g} % | {' | '.join(cells)} | {by['false_alarm'].sum():.0f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,67 @@
+"""The online diagnosis's decision (cosim/diagnosis/votes.py) and the replay that chooses its rule
+(cosim/studies/online_diagnosis.py), by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim import cli
+from cosim.diagnosis.votes import VoteAverage
+from cosim.studies.online_diagnosis import Rule, choose, judge, replay
+
+
+def test_the_votes_average_the_last_classifications_and_name_a_class_from_its_share():
+    votes = VoteAverage([1, 21, 61], average_of=2, min_probability=0.55)
+    assert votes.decide(np.array([0.2, 0.7, 0.1])) == (21, pytest.approx(0.7))
+    assert votes.decide(np.array([0.6, 0.3, 0.1])) == (0, pytest.approx(0.5))  # 21 holds 0.5 < 0.55: undecided
+    assert votes.decide(np.array([0.9, 0.1, 0.0])) == (1, pytest.approx(0.75))  # the first one has left the window
+
+
+def test_the_replay_decides_row_by_row_as_the_votes_do():
+    probabilities = np.array([[0.2, 0.7, 0.1], [0.6, 0.3, 0.1], [0.9, 0.1, 0.0]])
+    assert replay(probabilities, [1, 21, 61], Rule(2, 0.55)).tolist() == [21, 0, 1]
+    assert replay(probabilities, [1, 21, 61], Rule(1, 0.65)).tolist() == [21, 0, 1]
+
+
+def test_a_run_is_judged_by_its_first_right_naming_and_its_wrong_seconds():
+    times = np.arange(10.0)
+    truth = np.array([1, 1, 1, 21, 21, 21, 21, 21, 21, 21])  # the fault from t = 3
+    named = np.array([1, 61, 1, 0, 61, 21, 21, 61, 21, 21])
+    assert judge(times, truth, named) == {"fault": 21, "named_after": 2.0, "wrong_before": 1, "wrong_after": 1,
+                                          "held": 0.8, "false_alarm": 1}  # named at 4 of the 5 s from t = 5
+    never = judge(times, truth, np.where(named == 21, 0, named))
+    assert never["named_after"] == np.inf and never["wrong_before"] == 2 and never["wrong_after"] == 0
+    assert never["held"] == 0.0
+    healthy = judge(times, np.ones(10, dtype=int), np.array([0, 1, 1, 41, 41, 1, 0, 1, 1, 1]))
+    assert healthy["fault"] is None and np.isnan(healthy["named_after"]) and np.isnan(healthy["held"])
+    assert healthy["false_alarm"] == 2
+
+
+def _row(rule, seed, fault, named_after, wrong=0, false_alarm=0, held=1.0):
+    return {"average_of": rule[0], "min_probability": rule[1], "seed": seed, "fault": fault,
+            "named_after": named_after, "wrong_before": wrong, "wrong_after": 0, "false_alarm": false_alarm,
+            "held": held if fault else np.nan}
+
+
+def test_the_rule_is_chosen_on_the_tuning_seeds_without_false_alarm_then_by_namings_holding_wrong_time():
+    fast, slow, careful = (1, 0.4), (10, 0.7), (5, 0.55)
+    rows = [_row(fast, 6, 21, 10.0), _row(fast, 7, None, np.nan, false_alarm=3),  # names soonest, false alarm
+            _row(slow, 6, 21, 90.0), _row(slow, 7, None, np.nan),  # no alarm, misses the 60 s
+            _row(careful, 6, 21, 50.0, wrong=4), _row(careful, 7, None, np.nan),  # no alarm, within 60 s
+            _row(slow, 1, 21, 5.0), _row(careful, 1, 21, 500.0)]  # reported seeds: never choose
+    assert choose(pd.DataFrame(rows)) == Rule(5, 0.55)
+    rows.append(_row((7, 0.5), 6, 21, 55.0, wrong=1))  # as many within 60 s, less wrong time
+    rows.append(_row((7, 0.5), 7, None, np.nan))
+    assert choose(pd.DataFrame(rows)) == Rule(7, 0.5)
+    rows.append(_row((3, 0.6), 6, 21, 40.0, held=0.85))  # no wrong time, but the named fault flickers
+    rows.append(_row((3, 0.6), 7, None, np.nan))
+    assert choose(pd.DataFrame(rows)) == Rule(7, 0.5)
+    rows.append(_row((3, 0.6), 8, 61, 40.0, held=1.0))  # held 92.5 % on average
+    assert choose(pd.DataFrame(rows)) == Rule(3, 0.6)
+
+
+def test_online_takes_no_training_or_test_campaigns(capsys):
+    assert cli.main(["diagnose", "--online", "--closed-loop"]) == 2
+    assert capsys.readouterr().err.strip() == "error: --online: cannot be combined with --closed-loop"
