@@ -517,10 +517,11 @@ def parser() -> argparse.ArgumentParser:
                                "./out/diagnosis-closed-loop); the model the lifetime scenario diagnoses with")
     diagnose.add_argument("--online", action="store_true",
                           help="choose the online diagnosis's averaging rule instead: run "
-                               "scenarios/fault-diagnosis.toml with mild faults and healthy "
-                               "(scenarios/campaigns/online-diagnosis-*.toml), replay the saved forest of "
-                               "results/diagnosis with every rule, choose on seeds 6-15, report seeds 1-5 "
-                               "(default DIR ./out/diagnosis-online)")
+                               "scenarios/fault-diagnosis.toml with a mild armature wear, a mild load friction "
+                               "and a healthy plant (scenarios/campaigns/online-diagnosis-*.toml), replay the "
+                               "forest that scenario loads (results/diagnosis/model.joblib, written by `cosim "
+                               "diagnose --out results/diagnosis`) with every rule, choose on seeds 6-15, report "
+                               "the slave's own classes on every seed (default DIR ./out/diagnosis-online)")
     diagnose.add_argument("--train", type=Path, metavar="CAMPAIGN", action="append",
                           help="a training campaign, repeatable (default: scenarios/campaigns/diagnosis-train.toml "
                                "and diagnosis-train-envelope.toml; with --closed-loop "

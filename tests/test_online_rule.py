@@ -9,7 +9,8 @@ import pytest
 
 from cosim import cli
 from cosim.diagnosis.votes import VoteAverage
-from cosim.studies.online_diagnosis import Rule, choose, judge, replay
+from cosim.errors import CosimError
+from cosim.studies.online_diagnosis import Rule, choose, judge, replay, scan
 
 
 def test_the_votes_average_the_last_classifications_and_name_a_class_from_its_share():
@@ -17,6 +18,8 @@ def test_the_votes_average_the_last_classifications_and_name_a_class_from_its_sh
     assert votes.decide(np.array([0.2, 0.7, 0.1])) == (21, pytest.approx(0.7))
     assert votes.decide(np.array([0.6, 0.3, 0.1])) == (0, pytest.approx(0.5))  # 21 holds 0.5 < 0.55: undecided
     assert votes.decide(np.array([0.9, 0.1, 0.0])) == (1, pytest.approx(0.75))  # the first one has left the window
+    exactly = VoteAverage([1, 21], average_of=1, min_probability=0.5)
+    assert exactly.decide(np.array([0.5, 0.5])) == (1, 0.5)  # a share of exactly the threshold names (the first)
 
 
 def test_the_replay_decides_row_by_row_as_the_votes_do():
@@ -40,7 +43,7 @@ def test_a_run_is_judged_by_its_first_right_naming_and_its_wrong_seconds():
 
 
 def _row(rule, seed, fault, named_after, wrong=0, false_alarm=0, held=1.0):
-    return {"average_of": rule[0], "min_probability": rule[1], "seed": seed, "fault": fault,
+    return {"classes": "replay", "average_of": rule[0], "min_probability": rule[1], "seed": seed, "fault": fault,
             "named_after": named_after, "wrong_before": wrong, "wrong_after": 0, "false_alarm": false_alarm,
             "held": held if fault else np.nan}
 
@@ -62,6 +65,38 @@ def test_the_rule_is_chosen_on_the_tuning_seeds_without_false_alarm_then_by_nami
     assert choose(pd.DataFrame(rows)) == Rule(3, 0.6)
 
 
-def test_online_takes_no_training_or_test_campaigns(capsys):
-    assert cli.main(["diagnose", "--online", "--closed-loop"]) == 2
-    assert capsys.readouterr().err.strip() == "error: --online: cannot be combined with --closed-loop"
+class _Forest:
+    """Stands in for the saved forest: the probabilities of classes 1 and 21 are the runs' feature `p21`."""
+
+    classes_ = np.array([1, 21])
+
+    def predict_proba(self, features):
+        return np.column_stack([1 - features[:, 0], features[:, 0]])
+
+
+class _Definition:
+    def matrix(self, run):
+        return run[["p21"]].to_numpy()
+
+
+def _recorded_run(point, seed, p21, slave):
+    return pd.DataFrame({"campaign": "armature-wear", "point": point, "seed": seed, "time": 118.0 + np.arange(6),
+                         "fault.class": [1, 1, 1, 21, 21, 21], "p21": p21, "diagnosis.class": slave})
+
+
+def test_the_scan_judges_every_rule_and_the_slaves_own_classes_and_measures_their_agreement():
+    run = _recorded_run(0, 6, [0.9, 0.0, 0.2, 0.6, 0.8, 0.8], [0, 0, 1, 0, 21, 21])
+    table, agreement = scan(run, _Forest(), _Definition(), after=120.0, slave_rule=Rule(2, 0.55))
+    slave = table[table["classes"] == "slave"].iloc[0]  # from 120 s: [1, 0, 21, 21] against truth [1, 21, 21, 21]
+    assert (slave["named_after"], slave["wrong_before"], slave["held"]) == (1.0, 0, 1.0)
+    one = table[(table["classes"] == "replay") & (table["average_of"] == 1) & (table["min_probability"] == 0.55)]
+    assert one["named_after"].item() == 0.0  # 0.6 >= 0.55 names 21 at once
+    assert agreement == 0.75  # the replay of the last 2 at 55 %: 1, 1 (21 holds (0.2 + 0.6) / 2), 21, 21
+    with pytest.raises(CosimError, match="not recorded every second"):
+        scan(run.drop(index=3), _Forest(), _Definition(), after=120.0, slave_rule=Rule(2, 0.55))
+
+
+@pytest.mark.parametrize("option", [["--closed-loop"], ["--train", "x.toml"], ["--test", "x.toml"], ["--from-tables"]])
+def test_online_takes_no_training_or_test_campaigns(capsys, option):
+    assert cli.main(["diagnose", "--online", *option]) == 2
+    assert capsys.readouterr().err.strip() == f"error: --online: cannot be combined with {option[0]}"

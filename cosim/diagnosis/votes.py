@@ -4,7 +4,7 @@ classifications, a class named only when it holds enough of the votes.
 A model identified online is noisy, and after a fault it is for a while a blend of the plant before and
 after that no class describes: the average damps the noise, the threshold keeps a blend from being named as
 a third class. The fault-diagnosis slave decides with it, and so does the online study's replay of the forest
-on recorded identified models, so that a rule chosen by the replay is the rule the slave applies.
+on recorded identified models: one rule, one decision, whichever applies it.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ class VoteAverage:
 
     def decide(self, probabilities: np.ndarray) -> tuple[int, float]:
         """The class decided after this classification, and its mean share of the votes."""
-        self._recent = (self._recent + [np.asarray(probabilities, dtype=float)])[-self.average_of:]
+        self._recent = (self._recent + [np.asarray(probabilities)])[-self.average_of:]
         mean = np.mean(self._recent, axis=0)
         best = int(np.argmax(mean))
         return (self.classes[best] if mean[best] >= self.min_probability else UNDECIDED), float(mean[best])

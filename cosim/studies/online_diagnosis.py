@@ -7,8 +7,9 @@ share name a fault sooner and a wrong class more often. The rule is chosen by ru
 and mild load friction on seeds 1-15, a healthy plant at 198, 220 and 231 V on seeds 6-9), then applying the
 saved forest to every recorded second of the identified model and deciding with every rule of RULES. The
 identified model does not depend on the rule, so one run serves them all. The rule is chosen on the tuning
-seeds (TUNING) and reported on the others, by the same scenario's slave: the replay of the scenario's own
-rule is checked against the class the slave recorded.
+seeds (TUNING); the report gives the slave's own classes on every seed, and how often the replay of the
+scenario's rule names the slave's class (most seconds, not all: the replay reads the model recorded at each
+second, the slave the inputs of its own step).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ SCENARIO = "fault-diagnosis"
 RULES = tuple(itertools.product((1, 2, 3, 5, 7, 10, 15), (0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9)))
 TUNING = range(6, 16)  # the seeds that choose; the others only report
 HEALTHY = 1
-WITHIN = 60.0  # s: the issue's bound on naming a mild fault
+WITHIN = 60.0  # s: how soon a mild fault is to be named
 HOLD = 0.9  # a named fault stays named in this share of the seconds after (on average): no flicker
 
 
@@ -72,27 +73,37 @@ def judge(times: np.ndarray, truth: np.ndarray, named: np.ndarray) -> dict:
             "false_alarm": false_alarm}
 
 
-def scan(runs: pd.DataFrame, forest, definition, after: float) -> pd.DataFrame:
-    """A row per rule and run: its campaign, point and seed and `judge`'s figures, from `after` on (the
-    slave's first classification)."""
-    rows = []
+def scan(runs: pd.DataFrame, forest, definition, after: float, slave_rule: Rule) -> tuple[pd.DataFrame, float]:
+    """A row per rule and run (`classes` "replay"): its campaign, point and seed and `judge`'s figures, from
+    `after` on (the slave's first classification); a row per run of the slave's own classes (`classes`
+    "slave", which it named by `slave_rule`); and the share of the seconds in which the replay of
+    `slave_rule` names the slave's class. Rows are seconds: the campaigns record every second."""
+    rows, same = [], []
     for (source, point), run in runs.groupby(["campaign", "point"], sort=False):
         run = run[run["time"] >= after - 1e-9]
-        probabilities = forest.predict_proba(definition.matrix(run))
         times, truth = run["time"].to_numpy(), run["fault.class"].to_numpy(dtype=int)
-        base = {"campaign": source, "point": point, "seed": int(run["seed"].iloc[0])}
+        if not np.allclose(np.diff(times), 1.0):
+            raise CosimError(f"the {source} campaign's point {point} is not recorded every second from {after:g} s")
+        probabilities = forest.predict_proba(definition.matrix(run))
+        grid = run["source.signals.v_grid"].iloc[0] if "source.signals.v_grid" in run else np.nan
+        base = {"campaign": source, "point": point, "seed": int(run["seed"].iloc[0]), "grid": grid}
+        slave = run["diagnosis.class"].to_numpy(dtype=int)
+        rows.append({**base, "classes": "slave", "average_of": slave_rule.average_of,
+                     "min_probability": slave_rule.min_probability, **judge(times, truth, slave)})
         for average_of, min_probability in RULES:
-            rule = Rule(average_of, min_probability)
-            rows.append({**base, "average_of": average_of, "min_probability": min_probability,
-                         **judge(times, truth, replay(probabilities, forest.classes_, rule))})
-    return pd.DataFrame(rows)
+            named = replay(probabilities, forest.classes_, Rule(average_of, min_probability))
+            rows.append({**base, "classes": "replay", "average_of": average_of, "min_probability": min_probability,
+                         **judge(times, truth, named)})
+            if Rule(average_of, min_probability) == slave_rule:
+                same.append(named == slave)
+    return pd.DataFrame(rows), float(np.mean(np.concatenate(same))) if same else np.nan
 
 
 def choose(table: pd.DataFrame) -> Rule:
     """On the tuning seeds: no false alarm, then the most faults named within WITHIN, then a named fault held
     for HOLD of the time after, then the fewest seconds of a wrong class, then the soonest worst naming; the
     first among equals (the fewest classifications, the lowest share)."""
-    tuning = table[table["seed"].isin(TUNING)]
+    tuning = table[table["seed"].isin(TUNING) & (table["classes"] == "replay")]
     summary = tuning.groupby(["average_of", "min_probability"]).apply(lambda g: pd.Series({
         "false_alarm": g["false_alarm"].sum(),
         "missed": (g["fault"].notna() & ~(g["named_after"] <= WITHIN)).sum(),
@@ -126,23 +137,13 @@ def online_study(out_dir: str | Path, workers: int | None = None, scheduler=None
     runs = pd.concat(tables, ignore_index=True)
     slave = load_scenario(SCENARIO).slaves["diagnosis"]
     forest, definition, _ = load_model(slave.parameters.model)
-    table = scan(runs, forest, definition, slave.parameters.after)
     scenario_rule = Rule(slave.parameters.average_of, slave.parameters.min_probability)
-    study = OnlineStudy(table, choose(table), scenario_rule, _agreement(runs, forest, definition, slave, scenario_rule))
+    table, agreement = scan(runs, forest, definition, slave.parameters.after, scenario_rule)
+    study = OnlineStudy(table, choose(table), scenario_rule, agreement)
     table.to_csv(out_dir / "scan.csv", index=False)
     (out_dir / "online.md").write_text(_markdown(study))
     study.files += [out_dir / "scan.csv", out_dir / "online.md"]
     return study
-
-
-def _agreement(runs: pd.DataFrame, forest, definition, slave, rule: Rule) -> float:
-    """How often the replay of `rule` names the class the slave named in the same second."""
-    same = []
-    for _, run in runs.groupby(["campaign", "point"], sort=False):
-        run = run[run["time"] >= slave.parameters.after - 1e-9]
-        named = replay(forest.predict_proba(definition.matrix(run)), forest.classes_, rule)
-        same.append(named == run["diagnosis.class"].to_numpy(dtype=int))
-    return float(np.mean(np.concatenate(same)))
 
 
 def _summary(table: pd.DataFrame) -> pd.DataFrame:
@@ -160,7 +161,7 @@ def _seconds(value: float) -> str:
 
 
 def _markdown(study: OnlineStudy) -> str:
-    table = study.table
+    table = study.table[study.table["classes"] == "replay"]
     tuning = _summary(table[table["seed"].isin(TUNING)])
     lines = ["# Online diagnosis: the averaging rule", "",
              "Written by `cosim diagnose --online`. The saved forest of `results/diagnosis/` replayed on every "
@@ -175,14 +176,17 @@ def _markdown(study: OnlineStudy) -> str:
                 " (another: set `average_of` and `min_probability` in `scenarios/fault-diagnosis.toml`).")
              + f" The replay of the scenario's rule names the class the slave named in {100 * study.agreement:.1f} % "
                "of the seconds.", "",
-             "## Reported seeds, the chosen rule", "",
-             "| fault | seed | named after (s) | wrong class before (s) | wrong class after (s) | held |",
-             "| --- | --- | --- | --- | --- | --- |"]
-    chosen = table[(table["average_of"] == study.chosen.average_of)
-                   & (table["min_probability"] == study.chosen.min_probability) & ~table["seed"].isin(TUNING)]
-    for _, row in chosen[chosen["fault"].notna()].iterrows():
-        lines.append(f"| {row['campaign']} ({row['fault']:.0f}) | {row['seed']} | {_seconds(row['named_after'])} | "
-                     f"{row['wrong_before']} | {row['wrong_after']} | {100 * row['held']:.0f} % |")
+             f"## The slave's own classes ({study.scenario_rule}), every run", "",
+             "| run | seed | named after (s) | wrong class before (s) | wrong class after (s) | held | false alarm (s) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    slave = study.table[study.table["classes"] == "slave"].sort_values(["campaign", "seed"], kind="stable")
+    for _, row in slave.iterrows():
+        run = f"{row['campaign']} ({row['fault']:.0f})" if pd.notna(row["fault"]) else \
+            f"{row['campaign']}" + (f" at {row['grid']:g} V" if pd.notna(row["grid"]) else "")
+        held = "" if pd.isna(row["held"]) else f"{100 * row['held']:.0f} %"
+        lines.append(f"| {run} | {row['seed']}{'' if row['seed'] in TUNING else ' (reported)'} | "
+                     f"{_seconds(row['named_after']) if pd.notna(row['fault']) else ''} | {row['wrong_before']} | "
+                     f"{row['wrong_after']} | {held} | {row['false_alarm']} |")
     lines += ["", "## The scan, on the tuning seeds", "",
               "| last | share | armature wear within 60 s | worst (s) | wrong (s) | held | load friction within 60 s | "
               "worst (s) | wrong (s) | held | false alarms, healthy (s) |",
