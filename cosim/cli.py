@@ -282,11 +282,11 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _diagnose(args: argparse.Namespace) -> int:
-    from cosim.studies.diagnosis import diagnose
-
     started = time.perf_counter()
     if args.online:
         return _online_diagnosis(args, started)
+    from cosim.studies.diagnosis import diagnose
+
     campaigns = {k: tuple(v) for k, v in (("train_campaigns", args.train), ("test_campaigns", args.test)) if v}
     setting = "closed-loop" if args.closed_loop else "open-loop"
     out = args.out or Path("out") / ("diagnosis-closed-loop" if args.closed_loop else "diagnosis")

@@ -4,7 +4,7 @@ The fault-diagnosis slave names a class from the mean of its last `average_of` c
 class holds `min_probability` of the votes (`cosim/diagnosis/votes.py`). Fewer classifications and a lower
 share name a fault sooner and a wrong class more often. The rule is chosen by running
 `scenarios/fault-diagnosis.toml` once per seed (the campaigns `online-diagnosis-*.toml`: mild armature wear
-and mild load friction on seeds 1-15, a healthy plant at 198, 220 and 231 V on seeds 6-9), then applying the
+and mild load friction on seeds 1-15, a healthy plant at 198, 220 and 231 V on seeds 1-9), then applying the
 saved forest to every recorded second of the identified model and deciding with every rule of RULES. The
 identified model does not depend on the rule, so one run serves them all. The rule is chosen on the tuning
 seeds (TUNING); the report gives the slave's own classes on every seed, and how often the replay of the
@@ -30,7 +30,6 @@ from cosim.scenario import load_scenario
 CAMPAIGNS = Path(__file__).resolve().parents[2] / "scenarios" / "campaigns"
 RUNS = tuple(CAMPAIGNS / f"online-diagnosis-{kind}.toml" for kind in ("armature-wear", "load-friction", "healthy"))
 SCENARIO = "fault-diagnosis"
-RULES = tuple(itertools.product((1, 2, 3, 5, 7, 10, 15), (0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9)))
 TUNING = range(6, 16)  # the seeds that choose; the others only report
 HEALTHY = 1
 WITHIN = 60.0  # s: how soon a mild fault is to be named
@@ -44,6 +43,10 @@ class Rule:
 
     def __str__(self) -> str:
         return f"the last {self.average_of}, {100 * self.min_probability:g} %"
+
+
+RULES = tuple(Rule(n, share) for n, share in itertools.product((1, 2, 3, 5, 7, 10, 15),
+                                                              (0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9)))
 
 
 def replay(probabilities: np.ndarray, classes, rule: Rule) -> np.ndarray:
@@ -90,11 +93,11 @@ def scan(runs: pd.DataFrame, forest, definition, after: float, slave_rule: Rule)
         slave = run["diagnosis.class"].to_numpy(dtype=int)
         rows.append({**base, "classes": "slave", "average_of": slave_rule.average_of,
                      "min_probability": slave_rule.min_probability, **judge(times, truth, slave)})
-        for average_of, min_probability in RULES:
-            named = replay(probabilities, forest.classes_, Rule(average_of, min_probability))
-            rows.append({**base, "classes": "replay", "average_of": average_of, "min_probability": min_probability,
-                         **judge(times, truth, named)})
-            if Rule(average_of, min_probability) == slave_rule:
+        for rule in RULES:
+            named = replay(probabilities, forest.classes_, rule)
+            rows.append({**base, "classes": "replay", "average_of": rule.average_of,
+                         "min_probability": rule.min_probability, **judge(times, truth, named)})
+            if rule == slave_rule:
                 same.append(named == slave)
     return pd.DataFrame(rows), float(np.mean(np.concatenate(same))) if same else np.nan
 
