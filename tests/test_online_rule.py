@@ -10,7 +10,7 @@ import pytest
 from cosim import cli
 from cosim.diagnosis.votes import VoteAverage
 from cosim.errors import CosimError
-from cosim.studies.online_diagnosis import Rule, choose, judge, replay, scan
+from cosim.studies.online_diagnosis import Rule, choose, judge, probabilities_of, replay, scan
 
 
 def test_the_votes_average_the_last_classifications_and_name_a_class_from_its_share():
@@ -26,6 +26,14 @@ def test_the_replay_decides_row_by_row_as_the_votes_do():
     probabilities = np.array([[0.2, 0.7, 0.1], [0.6, 0.3, 0.1], [0.9, 0.1, 0.0]])
     assert replay(probabilities, [1, 21, 61], Rule(2, 0.55)).tolist() == [21, 0, 1]
     assert replay(probabilities, [1, 21, 61], Rule(1, 0.65)).tolist() == [21, 0, 1]
+
+
+def test_the_replay_skips_a_model_of_non_finite_features_as_the_slave_does():
+    probabilities = probabilities_of(_Forest(), np.array([[np.nan], [0.8], [np.inf], [0.3], [0.9]]))
+    assert np.isnan(probabilities[[0, 2]]).all() and probabilities[1].tolist() == pytest.approx([0.2, 0.8])
+    # the last 2 at 50 %: nothing yet, 21, 21 held (the skipped row casts no vote), 21 ((0.8 + 0.3) / 2), 21
+    assert replay(probabilities, [1, 21], Rule(2, 0.5)).tolist() == [0, 21, 21, 21, 21]
+    assert replay(probabilities, [1, 21], Rule(1, 0.5)).tolist() == [0, 21, 21, 1, 21]
 
 
 def test_a_run_is_judged_by_its_first_right_naming_and_its_wrong_seconds():

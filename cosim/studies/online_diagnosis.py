@@ -49,10 +49,26 @@ RULES = tuple(Rule(n, share) for n, share in itertools.product((1, 2, 3, 5, 7, 1
                                                               (0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9)))
 
 
+def probabilities_of(forest, features: np.ndarray) -> np.ndarray:
+    """The forest's class probabilities per row of features; NaN where a feature is not finite, a model the
+    slave does not classify."""
+    finite = np.isfinite(features).all(axis=1)
+    probabilities = np.full((len(features), len(forest.classes_)), np.nan)
+    if finite.any():
+        probabilities[finite] = forest.predict_proba(features[finite])
+    return probabilities
+
+
 def replay(probabilities: np.ndarray, classes, rule: Rule) -> np.ndarray:
-    """The classes the slave would name, one per row of forest probabilities, deciding by `rule`."""
+    """The classes the slave would name, one per row of forest probabilities, deciding by `rule`; a row of
+    NaN (no classification) leaves the class named before, as the slave's output does."""
     votes = VoteAverage(classes, rule.average_of, rule.min_probability)
-    return np.array([votes.decide(row)[0] for row in probabilities], dtype=int)
+    named, last = [], UNDECIDED
+    for row in probabilities:
+        if not np.isnan(row).any():
+            last = votes.decide(row)[0]
+        named.append(last)
+    return np.array(named, dtype=int)
 
 
 def judge(times: np.ndarray, truth: np.ndarray, named: np.ndarray) -> dict:
@@ -87,7 +103,7 @@ def scan(runs: pd.DataFrame, forest, definition, after: float, slave_rule: Rule)
         times, truth = run["time"].to_numpy(), run["fault.class"].to_numpy(dtype=int)
         if not np.allclose(np.diff(times), 1.0):
             raise CosimError(f"the {source} campaign's point {point} is not recorded every second from {after:g} s")
-        probabilities = forest.predict_proba(definition.matrix(run))
+        probabilities = probabilities_of(forest, definition.matrix(run))
         grid = run["source.signals.v_grid"].iloc[0] if "source.signals.v_grid" in run else np.nan
         base = {"campaign": source, "point": point, "seed": int(run["seed"].iloc[0]), "grid": grid}
         slave = run["diagnosis.class"].to_numpy(dtype=int)
