@@ -102,7 +102,7 @@ def synthetic_campaign(points_per_class: int, seed: int) -> pd.DataFrame:
 def test_the_study_chooses_by_cross_validation_and_writes_its_report(tmp_path):
     tests = {"nominal": synthetic_campaign(3, 2), "other": synthetic_campaign(2, 4)}
     study = train_and_judge(synthetic_campaign(6, 1), tests, tmp_path, tree_counts=(5, 50), forest_seeds=2)
-    assert study.chosen.definition.representation == "polynomial" and len(study.candidates) == 6
+    assert study.chosen.definition.representation == "polynomial" and len(study.candidates) == 9
     assert study.chosen.evaluation.accuracy == 1.0 and study.test_points == {"nominal": 33, "other": 22}
     names = {f.name for f in study.files}
     assert names == {"model.joblib", "model.json", "confusion-nominal.csv", "confusion-other.csv", "conditions.csv",
@@ -139,6 +139,20 @@ def test_the_diagnosis_slave_classifies_from_its_feature_inputs(tmp_path):
     assert label == 41 and 0.5 < probability <= 1.0
 
 
+def test_the_diagnosis_slave_says_nothing_of_a_model_of_no_gain_under_relative_features(tmp_path):
+    relative = FeatureDefinition(representation="relative")
+    table = synthetic_campaign(6, 3)
+    path = save_model(tmp_path / "m.joblib", forest(10).fit(relative.matrix(table), table["fault.class"]),
+                      relative)[0]
+    slave = FaultDiagnosis("diagnosis", model=str(path), every=1.0, after=0.0)
+    slave.setup(0.0, 10.0, {})
+    slave.start()
+    slave.writer(relative.names)(np.r_[np.ones(8), 0.0])  # B / gain is infinite
+    for k in range(300):
+        slave.do_step(k * 0.01, 0.01)
+    assert slave.reader(["class"])()[0] == 0 and slave.summary().startswith("no diagnosis")
+
+
 def test_feature_names_of_other_orders():
     """na poles and nb - 1 zeros (B of nb coefficients has nb - 1 roots) as magnitude and angle, in order."""
     assert FeatureDefinition(na=2, nb=3).names == ["pole1_abs", "pole1_arg", "pole2_abs", "pole2_arg",
@@ -159,8 +173,20 @@ def test_a_definition_is_saved_with_its_names_and_fingerprinted():
 
 
 def test_an_unknown_representation_is_named_with_the_known_ones():
-    with pytest.raises(ValueError, match=r"^a representation is one of polar, polynomial, not 'cartesian'$"):
+    with pytest.raises(ValueError, match=r"^a representation is one of polar, polynomial, relative, not 'cartesian'$"):
         FeatureDefinition(representation="cartesian")
+
+
+def test_the_relative_features_divide_b_by_the_gain_of_the_same_row():
+    relative = FeatureDefinition(na=1, nb=2, representation="relative")
+    assert relative.names == FeatureDefinition(na=1, nb=2, representation="polynomial").names
+    table = pd.DataFrame({"identification.a1": [0.5, 5.0], "identification.b1": [1.0, 10.0],
+                          "identification.b2": [2.0, 20.0], "identification.gain": [4.0, 40.0]})
+    assert relative.matrix(table).tolist() == [[0.5, 0.25, 0.5, 4.0], [5.0, 0.25, 0.5, 40.0]]
+    assert relative.vectors([0.5, 1.0, 2.0, 4.0]).tolist() == [[0.5, 0.25, 0.5, 4.0]]  # one row, as a slave has
+    assert relative.fingerprint != FeatureDefinition(na=1, nb=2, representation="polynomial").fingerprint
+    with pytest.raises(ValueError, match="needs the gain"):
+        FeatureDefinition(representation="relative", gain=False)
 
 
 def test_the_feature_matrix_takes_the_named_columns_in_order():

@@ -1,11 +1,16 @@
 """The features a diagnosis classifies: the pole-zero pattern of an identified ARX model, and its gain.
 
-Two representations of the same pattern, both outputs of the identification slave:
+Three representations of the same pattern, all made of outputs of the identification slave:
 - "polar": the poles and zeros sorted by decreasing magnitude, then angle, as magnitude and angle pairs
   (`pole1_abs`, `pole1_arg`, ...), the paper's root-locus view;
 - "polynomial": the coefficients of A and B (`a1..`, `b1..`), the symmetric functions of the same poles
   and zeros. They carry the pattern without the sorting, whose order flips when two roots cross in
-  magnitude or a real pair turns complex, and which a forest's axis-parallel splits find hard.
+  magnitude or a real pair turns complex, and which a forest's axis-parallel splits find hard;
+- "relative": the same coefficients, those of B divided by the gain. B is the response within the first
+  samples, the gain the integrating response after them, so their ratio measures the mechanical time
+  constant in samples. Armature wear and load friction both lower the gain, but the time constant over the
+  gain is J Ra / Km (the motor without its inductance): armature wear raises it, friction leaves it. B alone
+  moves with the gain, which also moves with the severity.
 A pole-zero pattern fixes a transfer function up to its gain; the integrator gain (`gain`, output per
 sample per unit of input) is the third part, and the one in which the armature, bearing and load faults
 differ most. The definition is saved with a trained model, and a model is only ever applied to features of
@@ -22,12 +27,13 @@ import numpy as np
 import pandas as pd
 
 
-REPRESENTATIONS = ("polar", "polynomial")
+REPRESENTATIONS = ("polar", "polynomial", "relative")
 
 
 @dataclass(frozen=True)
 class FeatureDefinition:
-    """Which outputs of an ARX identification with orders na, nb form a feature vector, in order."""
+    """Which outputs of an ARX identification with orders na, nb (`names`, in order) form a feature vector,
+    and how (`vectors`)."""
 
     na: int = 4
     nb: int = 4
@@ -38,6 +44,8 @@ class FeatureDefinition:
         if self.representation not in REPRESENTATIONS:
             raise ValueError(f"a representation is one of {', '.join(REPRESENTATIONS)}, not "
                              f"'{self.representation}'")
+        if self.representation == "relative" and not self.gain:
+            raise ValueError("the relative representation divides B by the gain, so it needs the gain")
 
     @property
     def names(self) -> list[str]:
@@ -47,6 +55,13 @@ class FeatureDefinition:
         else:
             roots = [f"a{i}" for i in range(1, self.na + 1)] + [f"b{j}" for j in range(1, self.nb + 1)]
         return roots + (["gain"] if self.gain else [])
+
+    def vectors(self, values: np.ndarray) -> np.ndarray:
+        """The feature rows of rows of the outputs `names`, in that order."""
+        values = np.array(values, dtype=float, ndmin=2)
+        if self.representation == "relative":
+            values[:, self.na:self.na + self.nb] /= values[:, [-1]]
+        return values
 
     def as_dict(self) -> dict:
         return {**asdict(self), "names": self.names}
@@ -65,4 +80,4 @@ class FeatureDefinition:
         missing = [prefix + n for n in self.names if prefix + n not in table.columns]
         if missing:
             raise KeyError(f"the table has no column {missing[0]}")
-        return table[[prefix + n for n in self.names]].to_numpy(dtype=float)
+        return self.vectors(table[[prefix + n for n in self.names]].to_numpy(dtype=float))

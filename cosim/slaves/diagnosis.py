@@ -56,10 +56,10 @@ class FaultDiagnosis(PythonSlave):
         if end + 1e-9 < self._next:
             return
         self._next = end + self.every
-        features = self.values[self._features]
+        features = self.definition.vectors(self.values[self._features])
         if not np.all(np.isfinite(features)):
-            return  # a model that is not there yet says nothing
-        decided, share = self.votes.decide(self.forest.predict_proba(features.reshape(1, -1))[0])
+            return  # a model that is not there yet (or of no gain) says nothing
+        decided, share = self.votes.decide(self.forest.predict_proba(features)[0])
         self.values[[self._class, self._probability]] = [decided, share]
         if not self._named or self._named[-1][1] != decided:
             self._named.append((end, decided))
