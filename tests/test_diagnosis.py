@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 
 import joblib
 import numpy as np
@@ -66,7 +67,7 @@ def test_a_model_file_refuses_other_features(tmp_path):
     paths = save_model(tmp_path / "m.joblib", forest(5).fit(x, y), POLYNOMIAL)
     model, definition, metadata = load_model(paths[0], POLYNOMIAL)
     assert definition == POLYNOMIAL and metadata["trees"] == 5 and "scikit-learn" in metadata["packages"]
-    with pytest.raises(CosimError, match="trained on features"):
+    with pytest.raises(CosimError, match="trained on polynomial features"):
         load_model(paths[0], POLAR)
     side = json.loads(paths[1].read_text())
     side["features"]["na"] = 3  # edited by hand: the fingerprint no longer matches
@@ -183,9 +184,15 @@ def test_the_relative_features_divide_b_by_the_gain_of_the_same_row():
     table = pd.DataFrame({"identification.a1": [0.5, 5.0], "identification.b1": [1.0, 10.0],
                           "identification.b2": [2.0, 20.0], "identification.gain": [4.0, 40.0]})
     assert relative.matrix(table).tolist() == [[0.5, 0.25, 0.5, 4.0], [5.0, 0.25, 0.5, 40.0]]
-    assert relative.vectors([0.5, 1.0, 2.0, 4.0]).tolist() == [[0.5, 0.25, 0.5, 4.0]]  # one row, as a slave has
+    row = np.array([1, 2, 4, 8])  # integers, one row, as a slave has
+    assert relative.vectors(row).tolist() == [[1.0, 0.25, 0.5, 8.0]] and row.tolist() == [1, 2, 4, 8]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a zero gain is no warning: a non-finite feature the caller skips
+        assert not np.isfinite(relative.vectors([0.5, 1.0, 0.0, 0.0])[0, 1:3]).any()
+    with pytest.raises(ValueError, match=r"^a row of 3 values for the 4 features \['a1', 'b1', 'b2', 'gain'\]$"):
+        relative.vectors([0.5, 1.0, 2.0])
     assert relative.fingerprint != FeatureDefinition(na=1, nb=2, representation="polynomial").fingerprint
-    with pytest.raises(ValueError, match="needs the gain"):
+    with pytest.raises(ValueError, match="^the relative representation divides B by the gain, so it needs the gain$"):
         FeatureDefinition(representation="relative", gain=False)
 
 
@@ -240,8 +247,8 @@ def test_a_model_file_names_what_is_wrong_with_it(tmp_path):
     assert metadata["fingerprint"] == POLYNOMIAL.fingerprint and metadata["features"] == POLYNOMIAL.as_dict()
     with pytest.raises(CosimError) as refused:
         load_model(path, POLAR)
-    assert str(refused.value) == (f"diagnosis model {path} was trained on features {POLYNOMIAL.names}, not on "
-                                  f"{POLAR.names}; train it again for these features")
+    assert str(refused.value) == (f"diagnosis model {path} was trained on polynomial features {POLYNOMIAL.names}, "
+                                  f"not on polar features {POLAR.names}; train it again for these features")
     joblib.dump(LogisticRegression(), path)
     with pytest.raises(CosimError, match=r"m\.joblib holds a LogisticRegression, not a diagnosis forest$"):
         load_model(path)

@@ -10,8 +10,11 @@ from cosim.scenario import load_scenario
 from cosim.simulation import run
 
 
-@pytest.mark.parametrize("mode, severity, expected", [("bearing", 0.5, 41), ("load-friction", 1.25, 62)])
-def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, severity, expected):
+# the load-friction failure: this forest calls the blend after the gain's reset a failed bearing (42) from 185
+# to 194 s, where the forest before named no other class; the requirement stays, as an expected failure
+@pytest.mark.parametrize("mode, severity, expected, known_wrong", [("bearing", 0.5, 41, set()),
+                                                                  ("load-friction", 1.25, 62, {42})])
+def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, severity, expected, known_wrong):
     scenario = load_scenario("fault-diagnosis", None, [f'fault.mode="{mode}"', f"fault.severity={severity}"])
     result = run(scenario, tmp_path, progress=False)
     frame = result.frame.set_index("time")
@@ -22,21 +25,13 @@ def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, sev
     first = diagnosed.loc[181:][diagnosed.loc[181:] == expected].index[0]
     assert first - 180 < 60  # the gain reset on the change: no minutes of a blended model
     assert set(diagnosed.loc[first:]) <= {expected}  # once named, it stays named
-    assert (diagnosed.loc[600:] == expected).all()
     summary = result.summaries["diagnosis"]  # what `cosim run` prints: the class and since when
     named = float(summary.split("named ")[1].split(f"{expected} at ")[1].split(" s")[0])  # its first naming
     assert summary.startswith(f"class {expected} ({mode} ") and 180 < named <= first
-
-
-@pytest.mark.parametrize("mode, severity, expected", [
-    ("bearing", 0.5, 41),
-    pytest.param("load-friction", 1.25, 62, marks=pytest.mark.xfail(strict=True, reason=(
-        "the forest of the relative features calls the blend after the gain's reset a failed bearing (42) "
-        "from 185 to 194 s; the forest before named no other class here")))])
-def test_no_other_class_is_named_on_the_way_to_an_abrupt_fault(tmp_path, mode, severity, expected):
-    scenario = load_scenario("fault-diagnosis", 300.0, [f'fault.mode="{mode}"', f"fault.severity={severity}"])
-    diagnosed = run(scenario, tmp_path, progress=False).frame.set_index("time")["diagnosis.class"]
-    assert set(diagnosed.loc[181:]) <= {1, 0, expected}  # still healthy, undecided, or right: never another class
+    assert set(diagnosed.loc[181:]) - {1, 0, expected} == known_wrong  # on the way: healthy or undecided
+    if known_wrong:
+        pytest.xfail(f"on the way to {expected} the diagnosis named {sorted(known_wrong)}: never another class is "
+                     "the requirement")
 
 
 @pytest.mark.parametrize("mode, severity", [("armature-wear", 0.2), ("load-friction", 0.3)])

@@ -29,8 +29,9 @@ def test_the_replay_decides_row_by_row_as_the_votes_do():
 
 
 def test_the_replay_skips_a_model_of_non_finite_features_as_the_slave_does():
-    probabilities = probabilities_of(_Forest(), np.array([[np.nan], [0.8], [np.inf], [0.3], [0.9]]))
+    probabilities = probabilities_of(_Forest(), np.array([[np.nan, 0], [0.8, 0], [0.5, np.inf], [0.3, 0], [0.9, 0]]))
     assert np.isnan(probabilities[[0, 2]]).all() and probabilities[1].tolist() == pytest.approx([0.2, 0.8])
+    assert np.isnan(probabilities_of(_Forest(), np.full((2, 2), np.nan))).all()  # no row for the forest at all
     # the last 2 at 50 %: nothing yet, 21, 21 held (the skipped row casts no vote), 21 ((0.8 + 0.3) / 2), 21
     assert replay(probabilities, [1, 21], Rule(2, 0.5)).tolist() == [0, 21, 21, 21, 21]
     assert replay(probabilities, [1, 21], Rule(1, 0.5)).tolist() == [0, 21, 21, 1, 21]
@@ -79,6 +80,8 @@ class _Forest:
     classes_ = np.array([1, 21])
 
     def predict_proba(self, features):
+        if not len(features):
+            raise ValueError("0 sample(s)")  # as scikit-learn refuses
         return np.column_stack([1 - features[:, 0], features[:, 0]])
 
 

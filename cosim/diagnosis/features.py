@@ -6,14 +6,15 @@ Three representations of the same pattern, all made of outputs of the identifica
 - "polynomial": the coefficients of A and B (`a1..`, `b1..`), the symmetric functions of the same poles
   and zeros. They carry the pattern without the sorting, whose order flips when two roots cross in
   magnitude or a real pair turns complex, and which a forest's axis-parallel splits find hard;
-- "relative": the same coefficients, those of B divided by the gain. B is the response within the first
-  samples, the gain the integrating response after them, so their ratio measures the mechanical time
-  constant in samples. Armature wear and load friction both lower the gain, but the time constant over the
-  gain is J Ra / Km (the motor without its inductance): armature wear raises it, friction leaves it. B alone
-  moves with the gain, which also moves with the severity.
+- "relative": the same coefficients, those of B divided by the gain. The gain is sum(B) over A's slope
+  at its integrator, so B/gain is B's shape times that slope: a function of the time constants alone, free
+  of the gain. Armature wear and load friction both lower the gain. With this plant's small back EMF the
+  motor is a torque source whose mechanical time constant is about J/B: friction shortens it, armature wear
+  leaves it (and shortens only the electrical La/Ra). B/gain sees that at any gain, where B alone moves
+  with the gain, which also moves with the severity.
 A pole-zero pattern fixes a transfer function up to its gain; the integrator gain (`gain`, output per
-sample per unit of input) is the third part, and the one in which the armature, bearing and load faults
-differ most. The definition is saved with a trained model, and a model is only ever applied to features of
+sample per unit of input) completes it, and it is the feature in which the armature, bearing and load
+faults differ most. The definition is saved with a trained model, and a model is only ever applied to features of
 the same definition.
 """
 
@@ -57,10 +58,15 @@ class FeatureDefinition:
         return roots + (["gain"] if self.gain else [])
 
     def vectors(self, values: np.ndarray) -> np.ndarray:
-        """The feature rows of rows of the outputs `names`, in that order."""
+        """The feature rows of rows of the outputs `names`, in that order (a copy; a zero gain gives
+        non-finite relative features, which a caller skips)."""
         values = np.array(values, dtype=float, ndmin=2)
+        if values.shape[1] != len(self.names):
+            raise ValueError(f"a row of {values.shape[1]} values for the {len(self.names)} features {self.names}")
         if self.representation == "relative":
-            values[:, self.na:self.na + self.nb] /= values[:, [-1]]
+            gain = self.names.index("gain")
+            with np.errstate(divide="ignore", invalid="ignore"):
+                values[:, self.na:self.na + self.nb] /= values[:, [gain]]
         return values
 
     def as_dict(self) -> dict:

@@ -53,8 +53,9 @@ def load_model(path: str | Path, expected: FeatureDefinition | None = None
     if definition.fingerprint != metadata.get("fingerprint"):
         raise CosimError(f"{side_file(path)}: the feature definition does not match its fingerprint")
     if expected is not None and definition != expected:
-        raise CosimError(f"diagnosis model {path} was trained on features {definition.names}, not on "
-                         f"{expected.names}; train it again for these features")
+        raise CosimError(f"diagnosis model {path} was trained on {definition.representation} features "
+                         f"{definition.names}, not on {expected.representation} features {expected.names}; "
+                         f"train it again for these features")
     trained_with, installed = metadata.get("packages", {}).get("scikit-learn"), version("scikit-learn")
     if trained_with != installed:
         raise CosimError(f"diagnosis model {path} was trained with scikit-learn {trained_with}, not the installed "

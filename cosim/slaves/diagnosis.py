@@ -1,7 +1,9 @@
 """Online fault diagnosis as a slave: the trained random forest applied to the identified model.
 
-Inputs: the features of the model's definition (e.g. `a1`, ..., `b4`, `gain`), connected from an
-arx-identification slave of the same orders and settings as the training data's. Outputs: `class` (the
+Inputs: the identification outputs the model's feature definition reads (e.g. `a1`, ..., `b4`, `gain`),
+connected from an arx-identification slave of the same orders and settings as the training data's; the
+definition makes them its feature vector (the relative features divide B by the gain), and a step whose
+vector is not finite classifies nothing (the outputs hold). Outputs: `class` (the
 class of Table 5 the forest finds most probable, or 0, undecided: before the first diagnosis, and while no
 class reaches `min_probability`) and `probability` (the forest's share of votes for the most probable
 class). It classifies every `every` seconds from `after` on (an identification needs time to converge),

@@ -305,8 +305,8 @@ def _markdown(study: DiagnosisStudy) -> str:
                      f"{'yes' if row.seeds_min >= 0.98 else 'no'} |")
     lines += ["", "## Candidates", "",
               "Features `polar` are the sorted pole and zero magnitudes and angles, `polynomial` the coefficients "
-              "of A and B (the same roots, unsorted), `relative` the same with B divided by the gain (B/gain "
-              "measures the mechanical time constant); all with the gain. Rotation: the forest sees the "
+              "of A and B (the same roots, unsorted), `relative` the same with B divided by the gain (a function "
+              "of the time constants, free of the gain); all with the gain. Rotation: the forest sees the "
               "standardized features (`none`), their discriminant directions (`discriminant`) or both. The "
               "candidate is chosen by cross-validation on the training set (forest seed 0); the test sets only "
               "judge.", "",

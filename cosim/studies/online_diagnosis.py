@@ -192,7 +192,8 @@ def _markdown(study: OnlineStudy) -> str:
              "the soonest worst naming.", "",
              f"**Chosen: {study.chosen}.** The scenario applies {study.scenario_rule}"
              + (" (the same)." if study.chosen == study.scenario_rule else
-                " (another: set `average_of` and `min_probability` in `scenarios/fault-diagnosis.toml`).")
+                " (not the study's choice; `average_of` and `min_probability` in `scenarios/fault-diagnosis.toml` "
+                "set the rule, and the slave's figures below are for the scenario's).")
              + f" The replay of the scenario's rule names the class the slave named in {100 * study.agreement:.1f} % "
                "of the seconds.", "",
              f"## The slave's own classes ({study.scenario_rule}), every run", "",
