@@ -86,4 +86,4 @@ class FeatureDefinition:
         missing = [prefix + n for n in self.names if prefix + n not in table.columns]
         if missing:
             raise KeyError(f"the table has no column {missing[0]}")
-        return self.vectors(table[[prefix + n for n in self.names]].to_numpy(dtype=float))
+        return self.vectors(table[[prefix + n for n in self.names]].to_numpy())
