@@ -516,7 +516,9 @@ def parser() -> argparse.ArgumentParser:
                                "scenarios/campaigns/diagnosis-*-closed-loop.toml, default DIR "
                                "./out/diagnosis-closed-loop); the model the lifetime scenario diagnoses with")
     diagnose.add_argument("--online", action="store_true",
-                          help="choose the online diagnosis's averaging rule instead: run "
+                          help="choose the online diagnosis's decision rule instead (how many classifications it averages, "
+                               "the share that names a class, how long it waits after a gain reset, whether a fault "
+                               "needs a reset): run "
                                "scenarios/fault-diagnosis.toml with a mild armature wear, a mild load friction "
                                "and a healthy plant (scenarios/campaigns/online-diagnosis-*.toml), replay the "
                                "forest that scenario loads (results/diagnosis/model.joblib, written by `cosim "

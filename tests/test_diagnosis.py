@@ -140,6 +140,29 @@ def test_the_diagnosis_slave_classifies_from_its_feature_inputs(tmp_path):
     assert label == 41 and 0.5 < probability <= 1.0
 
 
+def test_the_diagnosis_slave_is_undecided_for_its_settling_after_the_identification_resets(tmp_path):
+    table = synthetic_campaign(6, 3)
+    path = save_model(tmp_path / "m.joblib", forest(10).fit(POLYNOMIAL.matrix(table), table["fault.class"]),
+                      POLYNOMIAL)[0]
+    assert "resets" not in FaultDiagnosis("diagnosis", model=str(path)).variables  # no settling, nothing to read
+    assert "resets" in FaultDiagnosis("diagnosis", model=str(path), fault_after_reset=True).variables
+    slave = FaultDiagnosis("diagnosis", model=str(path), every=1.0, after=1.0, average_of=3, settle=2.5)
+    slave.setup(0.0, 10.0, {})
+    slave.start()
+    features, reset, read = slave.writer(POLYNOMIAL.names), slave.writer(["resets"]), slave.reader(["class"])
+    features(np.full(9, float(np.searchsorted(CLASSES, 41))))
+    named = {}
+    for k in range(800):
+        if k == 400:  # the identification restarted its model at 4 s, on another plant
+            reset(np.array([1.0]))
+            features(np.full(9, float(np.searchsorted(CLASSES, 21))))
+        slave.do_step(k * 0.01, 0.01)
+        named[round((k + 1) * 0.01, 2)] = read()[0]
+    # the first vote after the settling names 21: the three votes for 41 were cleared, not averaged with it
+    assert named[1.0] == named[4.0] == 41 and named[5.0] == named[7.0] == 0 and named[8.0] == 21
+    assert slave.summary().endswith("named 41 at 1 s, 0 at 5 s, 21 at 8 s")
+
+
 def test_the_diagnosis_slave_says_nothing_of_a_model_of_no_gain_under_relative_features(tmp_path):
     relative = FeatureDefinition(representation="relative")
     table = synthetic_campaign(6, 3)

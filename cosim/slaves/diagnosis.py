@@ -10,6 +10,11 @@ class). It classifies every `every` seconds from `after` on (an identification n
 averaging the probabilities of the last `average_of` classifications, which damps the noise of a model
 identified online. After a fault the identified model is for a while a blend of the plant before and
 after, which no class describes; the threshold keeps such blends from being reported as a third class.
+With `settle` > 0 or `fault_after_reset` the slave also reads the identification's `resets` (connect it).
+When the count changes (the identification detected a change of the plant and restarted its model) and
+`settle` > 0, the votes are cleared and the class is 0 for `settle` seconds, while the restarted model is too
+young to name a class. With `fault_after_reset`, a fault is named only after such a reset since healthy was
+last named (until then the outputs hold): before it, the drifting model can look like another fault.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.diagnosis.model_file import load_model
-from cosim.diagnosis.votes import VoteAverage
+from cosim.diagnosis.votes import Naming, VoteAverage
 from cosim.errors import CosimError
 from cosim.faults.fmea import mode_of_class
 from cosim.slaves.base import Causality
@@ -35,6 +40,11 @@ class FaultDiagnosis(PythonSlave):
                   description="average the probabilities of so many classifications"),
         Parameter("min_probability", "real", 0.5, minimum=0, below=1,
                   description="undecided (class 0) below this share of the votes"),
+        Parameter("settle", "real", 0.0, minimum=0, unit="s",
+                  description="undecided (class 0) for this many seconds after the input `resets` changes, "
+                              "the votes cleared"),
+        Parameter("fault_after_reset", "boolean", False,
+                  description="name a fault only once the input `resets` has changed since healthy was named"),
     )
 
     def __init__(self, name: str, **parameters):
@@ -45,9 +55,12 @@ class FaultDiagnosis(PythonSlave):
         except CosimError as error:
             raise self.fail("model", str(error)) from None
         self.every, self.after = p.every, p.after
-        self.votes = VoteAverage(self.forest.classes_, p.average_of, p.min_probability)
+        self.votes = VoteAverage(self.forest.classes_, p.average_of, p.settle)
+        self.naming = Naming(p.min_probability, p.fault_after_reset)
         self._features = [self.declare(n, Causality.INPUT, description="feature of the identified model")
                           for n in self.definition.names]
+        self._resets = self.declare("resets", Causality.INPUT, description="the identification's gain resets so "
+                                    "far") if p.settle or p.fault_after_reset else None
         self._class = self.declare("class", Causality.OUTPUT, description="diagnosed class of Table 5")
         self._probability = self.declare("probability", Causality.OUTPUT, description="its share of the votes")
         self._next = self.after
@@ -59,12 +72,14 @@ class FaultDiagnosis(PythonSlave):
             return
         self._next = end + self.every
         features = self.definition.vectors(self.values[self._features])
-        if not np.all(np.isfinite(features)):
-            return  # a model that is not there yet (or of no gain) says nothing
-        decided, share = self.votes.decide(self.forest.predict_proba(features)[0])
+        # a model that is not there yet (or of no gain) says nothing
+        probabilities = self.forest.predict_proba(features)[0] if np.all(np.isfinite(features)) else None
+        resets = 0.0 if self._resets is None else float(self.values[self._resets])
+        decided, share = self.naming.name(self.votes.vote(end, probabilities, resets), resets)
         self.values[[self._class, self._probability]] = [decided, share]
-        if not self._named or self._named[-1][1] != decided:
-            self._named.append((end, decided))
+        first = not self._named and probabilities is not None
+        if first or (self._named and self._named[-1][1] != decided):
+            self._named.append((end, decided))  # every change, from the first classification on
 
     def summary(self) -> str | None:
         if not self._named:
