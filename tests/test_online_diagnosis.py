@@ -10,11 +10,10 @@ from cosim.scenario import load_scenario
 from cosim.simulation import run
 
 
-# the load-friction failure: this forest calls the blend after the gain's reset a failed bearing (42) from 185
-# to 194 s, where the forest before named no other class; the requirement stays, as an expected failure
-@pytest.mark.parametrize("mode, severity, expected, known_wrong", [("bearing", 0.5, 41, set()),
-                                                                  ("load-friction", 1.25, 62, {42})])
-def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, severity, expected, known_wrong):
+# the load-friction failure: the forest calls the blend after the gain's reset a failed bearing (42) for 10 s,
+# which the scenario's settling (undecided for 15 s after a reset) keeps from being named
+@pytest.mark.parametrize("mode, severity, expected", [("bearing", 0.5, 41), ("load-friction", 1.25, 62)])
+def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, severity, expected):
     scenario = load_scenario("fault-diagnosis", None, [f'fault.mode="{mode}"', f"fault.severity={severity}"])
     result = run(scenario, tmp_path, progress=False)
     frame = result.frame.set_index("time")
@@ -28,10 +27,7 @@ def test_the_online_diagnosis_names_a_fault_injected_mid_run(tmp_path, mode, sev
     summary = result.summaries["diagnosis"]  # what `cosim run` prints: the class and since when
     named = float(summary.split("named ")[1].split(f"{expected} at ")[1].split(" s")[0])  # its first naming
     assert summary.startswith(f"class {expected} ({mode} ") and 180 < named <= first
-    assert set(diagnosed.loc[181:]) - {1, 0, expected} == known_wrong  # on the way: healthy or undecided
-    if known_wrong:
-        pytest.xfail(f"on the way to {expected} the diagnosis named {sorted(known_wrong)}: never another class is "
-                     "the requirement")
+    assert set(diagnosed.loc[181:]) <= {1, 0, expected}  # on the way: healthy or undecided, never another class
 
 
 @pytest.mark.parametrize("mode, severity", [("armature-wear", 0.2), ("load-friction", 0.3)])
