@@ -26,7 +26,12 @@ def test_the_votes_average_the_last_classifications_and_name_a_class_from_its_sh
     assert decide(2.0, np.array([0.9, 0.1, 0.0])) == (1, pytest.approx(0.75))  # the first one has left the window
     exactly = _decider([1, 21], average_of=1, min_probability=0.5)
     assert exactly(0.0, np.array([0.5, 0.5])) == (1, 0.5)  # a share of exactly the threshold names (the first)
-    assert VoteAverage([1, 21], 2).vote(0.0, None) is None  # no model to classify: no vote
+    assert VoteAverage([1, 21], 2).vote(0.0, None, 0) is None  # no model to classify: no vote
+    assert Naming(0.5).name(None, 0) == (0, 0.0)  # nothing named before the first vote
+    plain = VoteAverage([1, 21], 1)  # by default no settling: a reset clears nothing
+    assert plain.vote(0.0, np.array([0.2, 0.8]), 0) == plain.vote(1.0, np.array([0.2, 0.8]), 1) == (21, 0.8)
+    eager = Naming(0.5)  # by default a fault needs no reset
+    assert eager.name((1, 0.9), 0)[0] == 1 and eager.name((21, 0.8), 0)[0] == 21
 
 
 def test_the_votes_clear_and_stay_undecided_while_the_model_settles_after_a_gain_reset():
@@ -41,6 +46,9 @@ def test_the_votes_clear_and_stay_undecided_while_the_model_settles_after_a_gain
     assert decide(16.0, one, resets=7) == (0, 0.0)  # ... and one while settling: 2 s from this one
     assert decide(17.0, one, resets=7) == (0, 0.0)
     assert decide(18.0, one, resets=7) == (1, pytest.approx(0.9))
+    edge = VoteAverage([1, 21], 1, settle=1.0 + 1e-9)  # the settling's end within the steps' 1e-9 tolerance
+    assert edge.vote(-1.0, two, 0) == (21, 0.8) and edge.vote(0.0, two, 1) == (0, 0.0)
+    assert edge.vote(1.0, two, 1) == (21, 0.8)  # 1e-9 s short of the end counts as the end
     never = _decider([1, 21], average_of=3, min_probability=0.5)  # no settling: resets change nothing
     assert [never(t, two, resets=t)[0] for t in range(3)] == [21, 21, 21]
 

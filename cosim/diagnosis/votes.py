@@ -38,7 +38,7 @@ class VoteAverage:
         self._resets: float | None = None  # the reset count at the last classification time
         self._quiet_until = -np.inf
 
-    def vote(self, time: float, probabilities: np.ndarray | None, resets: float = 0.0) -> Vote | None:
+    def vote(self, time: float, probabilities: np.ndarray | None, resets: float) -> Vote | None:
         """The average's vote after classification `time`: None when nothing is new (no model to classify,
         `probabilities` None, or settling), (UNDECIDED, 0) when the reset count `resets` has just changed and
         the votes are cleared (never at the first call: there is no count before it to change from)."""
@@ -65,7 +65,7 @@ class Naming:
         self._healthy_at: float | None = None  # the reset count when healthy was last named
         self.named, self.share = UNDECIDED, 0.0
 
-    def name(self, vote: Vote | None, resets: float = 0.0) -> tuple[int, float]:
+    def name(self, vote: Vote | None, resets: float) -> tuple[int, float]:
         """The class named after `vote` (None keeps what was named) and its share of the votes; `resets` is
         the count the average was given."""
         if vote is None:
