@@ -42,11 +42,11 @@ class VoteAverage:
         """The average's vote after classification `time`: None when nothing is new (no model to classify,
         `probabilities` None, or settling), (UNDECIDED, 0) when the reset count `resets` has just changed and
         the votes are cleared (never at the first call: there is no count before it to change from)."""
-        if self.settle and self._resets is not None and resets != self._resets:
-            self._recent, self._quiet_until = [], time + self.settle
-            self._resets = resets
-            return UNDECIDED, 0.0
+        changed = self._resets is not None and resets != self._resets
         self._resets = resets
+        if self.settle and changed:
+            self._recent, self._quiet_until = [], time + self.settle
+            return UNDECIDED, 0.0
         if probabilities is None or time + 1e-9 < self._quiet_until:
             return None
         self._recent = (self._recent + [np.asarray(probabilities)])[-self.average_of:]

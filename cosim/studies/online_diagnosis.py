@@ -179,9 +179,8 @@ def online_study(out_dir: str | Path, workers: int | None = None, scheduler=None
     runs = pd.concat(tables, ignore_index=True)
     slave = load_scenario(SCENARIO).slaves["diagnosis"]
     forest, definition, _ = load_model(slave.parameters.model)
-    p = slave.parameters
-    scenario_rule = Rule(p.average_of, p.min_probability, p.settle, p.fault_after_reset)
-    table, agreement = scan(runs, forest, definition, p.after, scenario_rule)
+    scenario_rule = Rule(**{key: getattr(slave.parameters, key) for key in KEYS})  # the slave's parameters
+    table, agreement = scan(runs, forest, definition, slave.parameters.after, scenario_rule)
     study = OnlineStudy(table, ranking(table), scenario_rule, agreement)
     table.to_csv(out_dir / "scan.csv", index=False)
     (out_dir / "online.md").write_text(_markdown(study))
